@@ -1,0 +1,320 @@
+"""The embedded MuJoCo picking cell: arm, suction cup, cameras, lights, a bin of parts.
+
+:class:`SimCell` implements :class:`binpick.cell.interface.Cell` and, for the
+oracle and the benchmarks, :class:`binpick.cell.truth.GroundTruthSource`.
+"""
+
+from __future__ import annotations
+
+import re
+
+import mujoco
+import numpy as np
+
+from binpick.cell.interface import Frame
+from binpick.cell.sim import ground_truth
+from binpick.cell.sim.config import CAMERA_NAMES, SimCellConfig
+from binpick.cell.sim.faults import bump_velocities, corrupt_frame
+from binpick.cell.sim.ik import ArmIK
+from binpick.cell.sim.lens import add_sensor_noise
+from binpick.cell.sim.lights import apply_light_preset, set_ring_light
+from binpick.cell.sim.model_index import ModelIndex, index_model
+from binpick.cell.sim.motion import ArmMotion
+from binpick.cell.sim.parts import PartGeometry, load_part
+from binpick.cell.sim.render import CameraRig, camera_setup
+from binpick.cell.sim.robot_xml import ToolGeometry
+from binpick.cell.sim.scene_xml import scene_xml
+from binpick.cell.sim.spawn import layered_drop_poses, slots_per_layer
+from binpick.cell.sim.suction import read_seal
+from binpick.cell.sim.workspace_layout import cell_workspace, in_box_xy
+from binpick.cell.truth import GraspCandidate, PartState, Visibility
+from binpick.cell.workspace import WorkspaceLimits
+from binpick.errors import UnknownNameError, WorkspaceViolationError
+
+
+class SimCell:
+    """A simulated cell episode; ``reset(seed)`` starts a fresh bin."""
+
+    def __init__(self, config: SimCellConfig | None = None) -> None:
+        self.config = config or SimCellConfig()
+        self.tool = ToolGeometry()
+        self.part_types = _load_part_types(self.config.parts, self.tool.cup_radius_m)
+        self.setups = {c.name: camera_setup(c) for c in self.config.cameras}
+        self.ik = ArmIK(self.tool)
+        self._workspace = cell_workspace(self.config.bin, self.tool)
+        self._measured_limits = self._workspace.tolerant(0.003)
+        self.rig: CameraRig | None = None
+        self.reset(self.config.seed)
+
+    # ----------------------------------------------------------------- episode
+    def reset(self, seed: int | None = None) -> None:
+        """Build a new bin for ``seed`` (default: the configured seed) and let it settle."""
+        seed = self.config.seed if seed is None else seed
+        self.seed = seed
+        rng_scene, rng_light, self._rng_faults, self._rng_noise = (
+            np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(4)
+        )
+        type_keys = list(self.part_types)
+        kinds = [type_keys[i % len(type_keys)] for i in range(self.config.n_parts)]
+        radii = [float(np.linalg.norm(self.part_types[k].extent_m()) / 2) for k in kinds]
+        poses = layered_drop_poses(radii, self.config.bin, rng_scene)
+        instances = [(i + 1, kinds[i], p, q) for i, (p, q) in enumerate(poses)]
+        canvases = {n: s.canvas for n, s in self.setups.items()}
+        xml = scene_xml(self.config, self.part_types, instances, canvases, self.tool, rng_scene)
+        if self.rig is not None:
+            self.rig.close()
+        self.model = mujoco.MjModel.from_xml_string(xml)
+        self.data = mujoco.MjData(self.model)
+        self.index: ModelIndex = index_model(self.model, self.config.n_parts)
+        self.part_kind = {pid: kinds[pid - 1] for pid in self.index.part_ids}
+        self.light = apply_light_preset(self.model, self.config.light, rng_light)
+        set_ring_light(self.model, False)
+        self.rig = CameraRig(self.model, self.setups, self.index.geom_part_id)
+        self.motion = ArmMotion(self.model, self.data, self.index, self.ik, self.config, self._on_control_tick,
+                                self.schedule_slip)
+        self.status = {pid: "in_bin" for pid in self.index.part_ids}
+        self.workspace_violations = 0
+        self.refused_moves = 0
+        self._suction_on = False
+        self._suction_broken = False
+        self._sealed = False
+        self._held: int | None = None
+        self._slip_at_s: float | None = None
+        self._sealed_releases = 0
+        self._last_frames: dict[str, np.ndarray] = {}
+        self._settling = False
+        self.motion.teleport_home()
+        self._settle(rng_scene)
+
+    def _settle(self, rng: np.random.Generator, max_s_per_batch: float = 1.5) -> None:
+        """Drop the parts in batches onto the growing pile, letting each batch come to rest.
+
+        Dropping everything at once from a tall stack throws parts over the
+        walls; a batch per layer starts just above the pile instead. A part
+        that still ends outside the bin is dropped again, then given up.
+        """
+        self._settling = True
+        pending = list(self.index.part_ids)
+        for pid in pending:
+            self._park(pid, "pending")
+        slots = slots_per_layer(max(self._radius(p) for p in pending), self.config.bin) if pending else 1
+        redrops = {pid: 0 for pid in pending}
+        while pending:
+            batch, pending = pending[:slots], pending[slots:]
+            top = max([self._top_z(p) for p in self._live_parts()] + [self.config.bin.floor_thickness_m])
+            poses = layered_drop_poses([self._radius(p) for p in batch], self.config.bin, rng)
+            for pid, (pos, quat) in zip(batch, poses, strict=True):
+                self._unpark(pid, pos + np.array([0.0, 0.0, top - self.config.bin.floor_thickness_m]), quat)
+            self.motion.hold(self._settled, max_s_per_batch)
+            for pid in batch:
+                if not self._in_bin(pid) and redrops[pid] < 2:
+                    redrops[pid] += 1
+                    pending.append(pid)
+                    self._park(pid, "pending")
+        for pid in self.index.part_ids:
+            if self.status[pid] == "in_bin" and not self._in_bin(pid):
+                self._park(pid, "lost")
+        self._settling = False
+        self.data.time = 0.0
+
+    def _radius(self, pid: int) -> float:
+        return float(np.linalg.norm(self.part_types[self.part_kind[pid]].extent_m()) / 2)
+
+    def _top_z(self, pid: int) -> float:
+        return float(self.data.qpos[self.index.part_qpos[pid] + 2]) + self._radius(pid)
+
+    def _settled(self) -> bool:
+        v = [self.data.qvel[self.index.part_dof[p] : self.index.part_dof[p] + 6] for p in self._live_parts()]
+        return not v or (np.abs(np.asarray(v)[:, :3]).max() < 0.005 and np.abs(np.asarray(v)[:, 3:]).max() < 0.05)
+
+    # ------------------------------------------------------------- interface
+    @property
+    def camera_names(self) -> tuple[str, ...]:
+        return CAMERA_NAMES
+
+    @property
+    def workspace(self) -> WorkspaceLimits:
+        return self._workspace
+
+    def capture(self, camera: str) -> Frame:
+        """One frame as a real camera gives it: noise and injected faults included."""
+        setup = self._setup(camera)
+        mujoco.mj_forward(self.model, self.data)
+        set_ring_light(self.model, camera == "wrist_center")
+        try:
+            rgb = self.rig.rgb(self.data, camera)
+        finally:
+            set_ring_light(self.model, False)
+        meta: dict[str, object] = {"corrupted": False}
+        if setup.config.noise_sigma_dn > 0:
+            rgb = add_sensor_noise(rgb, setup.config.noise_sigma_dn, self._rng_noise)
+        if self.config.faults.corrupt_frame_rate > 0 and self._rng_faults.random() < self.config.faults.corrupt_frame_rate:
+            rgb = corrupt_frame(rgb, self._last_frames.get(camera, rgb), self._rng_faults)
+            meta["corrupted"] = True
+        self._last_frames[camera] = rgb
+        depth = self.rig.depth_m(self.data, camera) if setup.config.has_depth else None
+        return Frame(camera, rgb, depth, setup.intrinsics, self.rig.T_world_camera(self.data, camera),
+                     float(self.data.time), meta)
+
+    def move_tool(self, T_base_tool: np.ndarray, speed_m_s: float | None = None) -> None:
+        self.motion.move_linear(np.asarray(T_base_tool, float), speed_m_s, self._check_path)
+
+    def reachable_tool_pose(self, T_base_tool: np.ndarray, yaw_search: bool = True) -> np.ndarray | None:
+        return self.motion.reachable_pose(np.asarray(T_base_tool, float), yaw_search, self._workspace)
+
+    def tool_pose(self) -> np.ndarray:
+        return self.motion.measured_tool_pose()
+
+    def set_suction(self, on: bool) -> None:
+        if on and not self._suction_on:
+            rate = self.config.faults.suction_failure_rate
+            self._suction_broken = rate > 0 and self._rng_faults.random() < rate
+        if not on and self._suction_on and self._held is not None:
+            self._sealed_releases += 1
+            n = self.config.faults.bump_every_picks
+            if n and self._sealed_releases % n == 0:
+                self._bump()
+        self._suction_on = bool(on)
+        self._on_control_tick()
+
+    def vacuum_sealed(self) -> bool:
+        return self._sealed
+
+    def wait(self, seconds: float) -> None:
+        self.motion.hold(lambda: False, seconds)
+
+    def home(self) -> None:
+        self.motion.move_home(self._check_path)
+
+    def time_s(self) -> float:
+        return float(self.data.time)
+
+    # ---------------------------------------------------------- ground truth
+    def part_states(self) -> tuple[PartState, ...]:
+        return tuple(
+            PartState(pid, self.part_kind[pid], ground_truth.part_pose(self.data, self.index, pid), self.status[pid])
+            for pid in self.index.part_ids
+        )
+
+    def grasp_candidates(self) -> tuple[GraspCandidate, ...]:
+        geo = {pid: self.part_types[self.part_kind[pid]] for pid in self.index.part_ids}
+        live = [p for p in self._live_parts() if p != self._held]
+        return ground_truth.grasp_candidates(self.model, self.data, self.index, geo, live, self.tool.cup_radius_m)
+
+    def held_part(self) -> int | None:
+        return self._held
+
+    def safety_counters(self) -> dict[str, int]:
+        """Measured tool excursions outside the limits, and moves the limits refused."""
+        return {"workspace_violations": self.workspace_violations, "refused_moves": self.refused_moves}
+
+    def visibility(self, camera: str) -> tuple[dict[int, Visibility], np.ndarray]:
+        self._setup(camera)
+        mujoco.mj_forward(self.model, self.data)
+        return ground_truth.visibility(self.model, self.data, self.index, self.rig, camera, self._live_parts())
+
+    def render_truth(self, camera: str) -> dict[str, np.ndarray]:
+        """Noise- and fault-free RGB, depth (m) and instance ids of one camera."""
+        self._setup(camera)
+        mujoco.mj_forward(self.model, self.data)
+        return {
+            "rgb": self.rig.rgb(self.data, camera),
+            "depth_m": self.rig.depth_m(self.data, camera),
+            "instances": self.rig.instances(self.data, camera),
+        }
+
+    def parts_in_bin(self) -> list[int]:
+        return [p for p in self.index.part_ids if self.status[p] == "in_bin"]
+
+    # --------------------------------------------------------------- internals
+    def _setup(self, camera: str):
+        if camera not in self.setups:
+            raise UnknownNameError("camera", camera, self.setups)
+        return self.setups[camera]
+
+    def _check_path(self, points_m: np.ndarray) -> None:
+        reason = self._workspace.violation(points_m)
+        if reason:
+            self.refused_moves += 1
+            raise WorkspaceViolationError(f"move refused: {reason}")
+
+    def _on_control_tick(self) -> None:
+        """Runs every control period: pressure switch, adhesion, part bookkeeping, limits."""
+        d, idx = self.data, self.index
+        reading = read_seal(self.model, d, idx.tcp_site, self.tool.cup_radius_m * 0.9, 0.005,
+                            self.config.seal_max_spread_m)
+        part = int(idx.body_part_id[reading.body_id]) if reading.body_id > 0 else 0
+        slipping = self._slip_at_s is not None and d.time >= self._slip_at_s
+        self._sealed = bool(self._suction_on and not self._suction_broken and reading.sealed and part > 0 and not slipping)
+        d.ctrl[idx.suction_actuator] = 1.0 if self._sealed else 0.0
+        self._held = part if self._sealed else None
+        if not self._sealed:
+            self._slip_at_s = None
+        tcp = d.site_xpos[idx.tcp_site]
+        if not self._measured_limits.allowed(tcp[None])[0]:
+            self.workspace_violations += 1
+        for pid in self._live_parts():
+            if pid == self._held or self._settling:
+                continue
+            p = d.qpos[idx.part_qpos[pid] : idx.part_qpos[pid] + 3]
+            b = self.config.bin
+            if in_box_xy(p, b.tray_center_xy_m, b.tray_inner_size_m) and p[2] < b.tray_wall_height_m:
+                self._park(pid, "in_tray")
+            elif p[2] < 0.05 and not self._in_bin(pid):
+                self._park(pid, "lost")
+
+    def schedule_slip(self, within_s: float) -> None:
+        """Fault hook used by the motion layer when a sealed transport starts."""
+        rate = self.config.faults.slip_rate
+        if self._sealed and rate > 0 and self._rng_faults.random() < rate:
+            self._slip_at_s = float(self.data.time + self._rng_faults.uniform(0.1, max(0.2, within_s)))
+
+    def _bump(self) -> None:
+        live = [p for p in self._live_parts() if p != self._held]
+        v = bump_velocities(len(live), self._rng_faults)
+        for k, pid in enumerate(live):
+            self.data.qvel[self.index.part_dof[pid] : self.index.part_dof[pid] + 6] = v[k]
+
+    def _live_parts(self) -> list[int]:
+        return [p for p in self.index.part_ids if self.status[p] == "in_bin"]
+
+    def _in_bin(self, pid: int) -> bool:
+        p = self.data.qpos[self.index.part_qpos[pid] : self.index.part_qpos[pid] + 3]
+        b = self.config.bin
+        return in_box_xy(p, b.center_xy_m, b.inner_size_m) and -0.01 < p[2] < b.wall_height_m + 0.3
+
+    def _set_part_pose(self, pid: int, pos: np.ndarray, quat: np.ndarray) -> None:
+        a, v = self.index.part_qpos[pid], self.index.part_dof[pid]
+        self.data.qpos[a : a + 3], self.data.qpos[a + 3 : a + 7] = pos, quat
+        self.data.qvel[v : v + 6] = 0.0
+        self.data.qvel[v + 2] = -1e-4  # a moving tree is woken from sleep by the next step
+
+    def _park(self, pid: int, status: str) -> None:
+        """Take a part out of the simulation (it reached the tray, fell out, or waits to be dropped)."""
+        self.status[pid] = status
+        self._set_part_active(pid, False)
+        self._set_part_pose(pid, np.array([-2.0 - 0.2 * pid, 2.0, -1.0]), np.array([1.0, 0, 0, 0]))
+
+    def _unpark(self, pid: int, pos: np.ndarray, quat: np.ndarray) -> None:
+        self.status[pid] = "in_bin"
+        self._set_part_active(pid, True)
+        self._set_part_pose(pid, pos, quat)
+
+    def _set_part_active(self, pid: int, active: bool) -> None:
+        for g in self.index.part_collision_geoms[pid]:
+            self.model.geom_contype[g] = 1 if active else 0
+            self.model.geom_conaffinity[g] = 3 if active else 0
+        self.model.geom_rgba[self.index.part_visual_geom[pid], 3] = 1.0 if active else 0.0
+        self.model.body_gravcomp[self.index.part_body[pid]] = 0.0 if active else 1.0
+
+
+def _load_part_types(specs: tuple[str, ...], cup_radius_m: float) -> dict[str, PartGeometry]:
+    """Geometry per distinct part spec, keyed by an MJCF-safe unique name."""
+    out: dict[str, PartGeometry] = {}
+    for spec in dict.fromkeys(specs):
+        geo = load_part(spec, cup_radius_m=cup_radius_m)
+        key = re.sub(r"[^A-Za-z0-9_]", "_", geo.name) or "part"
+        while key in out:
+            key += "_"
+        out[key] = geo
+    return out

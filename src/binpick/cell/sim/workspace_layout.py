@@ -1,0 +1,37 @@
+"""The workspace limits of the default cell, derived from its bin, tray and tool."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from binpick.cell.sim.config import BinConfig
+from binpick.cell.sim.robot_xml import ToolGeometry
+from binpick.cell.workspace import Box, WorkspaceLimits
+
+WALL_CLEARANCE_M = 0.03  # how far above the bin rim the tool may travel freely
+SIDE_CLEARANCE_M = 0.003  # gap kept between the cup's rim and a wall inside the bin
+
+
+def cell_workspace(bin_cfg: BinConfig, tool: ToolGeometry) -> WorkspaceLimits:
+    """Reach box around the arm; low (below the rim) only inside the bin or the tray."""
+    shrink = tool.cup_radius_m + SIDE_CLEARANCE_M
+    low_z = bin_cfg.wall_height_m + WALL_CLEARANCE_M
+    return WorkspaceLimits(
+        reach=Box((-0.30, -0.60, 0.0), (0.90, 0.80, 1.00)),
+        low_z_m=low_z,
+        low_zones=(
+            ("bin", _interior(bin_cfg.center_xy_m, bin_cfg.inner_size_m, shrink, bin_cfg.floor_thickness_m, low_z)),
+            ("tray", _interior(bin_cfg.tray_center_xy_m, bin_cfg.tray_inner_size_m, shrink, 0.01, low_z)),
+        ),
+    )
+
+
+def _interior(center_xy, size_xy, shrink_m: float, floor_z: float, top_z: float) -> Box:
+    hx, hy = size_xy[0] / 2 - shrink_m, size_xy[1] / 2 - shrink_m
+    cx, cy = center_xy
+    return Box((cx - hx, cy - hy, floor_z), (cx + hx, cy + hy, top_z))
+
+
+def in_box_xy(p: np.ndarray, center_xy, size_xy) -> bool:
+    """Whether point p (3,) lies over the rectangle centred at center_xy with size size_xy."""
+    return abs(p[0] - center_xy[0]) <= size_xy[0] / 2 and abs(p[1] - center_xy[1]) <= size_xy[1] / 2

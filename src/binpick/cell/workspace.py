@@ -1,0 +1,88 @@
+"""Software workspace limits of the tool centre point: pure geometry, no simulator.
+
+The tool may move anywhere inside ``reach`` above the safe height
+``low_z_m``; below it only inside one of the ``low_zones`` (the bin's and the
+tray's interiors, shrunk by the tool's radius plus a margin). So the tool can
+never touch a bin wall, a tray wall or the table, and a motion is checked
+along its whole path, not only at its end: a move that would sweep the cup
+through a wall is refused.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Box:
+    """Axis-aligned box in the base frame, metres."""
+
+    lo: tuple[float, float, float]
+    hi: tuple[float, float, float]
+
+    def contains(self, points_m: np.ndarray) -> np.ndarray:
+        """(N,3) points → (N,) bool, True where a point lies inside (boundary included)."""
+        p = np.atleast_2d(points_m)
+        return np.all((p >= np.asarray(self.lo)) & (p <= np.asarray(self.hi)), axis=1)
+
+    def grown(self, margin_m: float) -> Box:
+        """The box with every face moved outwards by ``margin_m`` (inwards if negative)."""
+        m = np.full(3, margin_m)
+        return Box(tuple(np.asarray(self.lo) - m), tuple(np.asarray(self.hi) + m))
+
+
+@dataclass(frozen=True)
+class WorkspaceLimits:
+    """Where the tool centre point may go, in the robot base frame."""
+
+    reach: Box
+    low_z_m: float
+    low_zones: tuple[tuple[str, Box], ...] = ()
+
+    def allowed(self, points_m: np.ndarray) -> np.ndarray:
+        """(N,3) → (N,) bool: True where the tool may be."""
+        p = _points(points_m)
+        low_ok = np.zeros(len(p), dtype=bool)
+        for _, box in self.low_zones:
+            low_ok |= box.contains(p)
+        return self.reach.contains(p) & ((p[:, 2] >= self.low_z_m) | low_ok)
+
+    def violation(self, points_m: np.ndarray) -> str | None:
+        """Why the first offending point of a path breaks the limits, or None if none does.
+
+        Args:
+            points_m: (N,3) tool positions along a path, base frame, metres.
+        """
+        p = _points(points_m)
+        bad = ~self.allowed(p)
+        if not bad.any():
+            return None
+        q = p[int(np.argmax(bad))]
+        if not self.reach.contains(q)[0]:
+            return f"tool position {_fmt(q)} is outside the reach box {_fmt(self.reach.lo)}..{_fmt(self.reach.hi)}"
+        zones = ", ".join(n for n, _ in self.low_zones) or "none"
+        return (
+            f"tool position {_fmt(q)} is below the safe height {self.low_z_m:.3f} m outside the "
+            f"zones where the tool may go low ({zones}); lift the tool first or stay clear of the walls"
+        )
+
+    def tolerant(self, tol_m: float) -> WorkspaceLimits:
+        """Limits loosened by ``tol_m``: used to judge measured (not commanded) positions."""
+        return WorkspaceLimits(
+            self.reach.grown(tol_m),
+            self.low_z_m - tol_m,
+            tuple((n, b.grown(tol_m)) for n, b in self.low_zones),
+        )
+
+
+def _points(points_m: np.ndarray) -> np.ndarray:
+    p = np.atleast_2d(np.asarray(points_m, dtype=float))
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ValueError(f"points_m must have shape (N, 3), got {np.shape(points_m)}")
+    return p
+
+
+def _fmt(v) -> str:
+    return "(" + ", ".join(f"{x:.3f}" for x in v) + ") m"

@@ -1,0 +1,21 @@
+"""The ``binpick`` command."""
+
+from __future__ import annotations
+
+import typer
+
+from binpick.cli.bench import bench_app
+from binpick.cli.demo import demo
+from binpick.cli.sim import sim_app
+
+app = typer.Typer(
+    help="binpick: vision-guided robotic bin picking with an embedded MuJoCo cell.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+)
+app.add_typer(sim_app, name="sim")
+app.add_typer(bench_app, name="bench")
+app.command("demo", help="The main job: pick a 12-part bin in the cell and print a summary.")(demo)
+
+if __name__ == "__main__":
+    app()

@@ -1,0 +1,90 @@
+"""The result of a picking run: per-attempt records and the summary every recipe reports."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections import Counter
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class AttemptRecord:
+    attempt: int
+    part_id: int | None
+    success: bool
+    reason: str  # "picked" or why it failed
+    tilt_deg: float
+    sim_s: float
+    wall_s: float
+
+
+@dataclass(frozen=True)
+class PickRunReport:
+    attempts: int
+    picked: int
+    success_rate: float  # picked / attempts
+    remaining: int  # parts still in the bin at the end
+    unreachable: int  # of those, parts no reachable grasp was found for
+    lost: int  # parts that fell out of the bin
+    sim_s_per_pick: float
+    wall_s_per_pick: float
+    failure_reasons: dict[str, int]
+    skipped: dict[int, str]  # part id → reason it was given up
+    records: tuple[AttemptRecord, ...] = field(default=())
+    workspace_violations: int = 0
+    refused_moves: int = 0
+
+    @classmethod
+    def from_records(cls, records: list[AttemptRecord], remaining: int, unreachable: int,
+                     skipped: dict[int, str], lost: int) -> PickRunReport:
+        picked = sum(r.success for r in records)
+        per = max(picked, 1)
+        return cls(
+            attempts=len(records),
+            picked=picked,
+            success_rate=picked / len(records) if records else 0.0,
+            remaining=remaining,
+            unreachable=unreachable,
+            lost=lost,
+            sim_s_per_pick=sum(r.sim_s for r in records) / per,
+            wall_s_per_pick=sum(r.wall_s for r in records) / per,
+            failure_reasons=dict(Counter(_reason_kind(r.reason) for r in records if not r.success)),
+            skipped=dict(skipped),
+            records=tuple(records),
+        )
+
+    def with_cell_counters(self, workspace_violations: int, refused_moves: int) -> PickRunReport:
+        return dataclasses.replace(self, workspace_violations=workspace_violations, refused_moves=refused_moves)
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["skipped"] = {str(k): v for k, v in self.skipped.items()}
+        return d
+
+
+def _reason_kind(reason: str) -> str:
+    return reason.split(":", 1)[0]
+
+
+def combine_reports(reports: list[PickRunReport]) -> dict:
+    """Totals over several episodes (seeds)."""
+    attempts = sum(r.attempts for r in reports)
+    picked = sum(r.picked for r in reports)
+    reasons: Counter[str] = Counter()
+    for r in reports:
+        reasons.update(r.failure_reasons)
+    per = max(picked, 1)
+    return {
+        "episodes": len(reports),
+        "attempts": attempts,
+        "picked": picked,
+        "success_rate": picked / attempts if attempts else 0.0,
+        "remaining": sum(r.remaining for r in reports),
+        "unreachable": sum(r.unreachable for r in reports),
+        "lost": sum(r.lost for r in reports),
+        "workspace_violations": sum(r.workspace_violations for r in reports),
+        "refused_moves": sum(r.refused_moves for r in reports),
+        "sim_s_per_pick": sum(r.sim_s_per_pick * max(r.picked, 1) for r in reports) / per,
+        "wall_s_per_pick": sum(r.wall_s_per_pick * max(r.picked, 1) for r in reports) / per,
+        "failure_reasons": dict(reasons),
+    }
