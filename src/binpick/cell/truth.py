@@ -56,6 +56,10 @@ class GroundTruthSource(Protocol):
 
     def grasp_candidates(self) -> tuple[GraspCandidate, ...]: ...
 
+    def covered_fractions(self) -> dict[int, float]:
+        """Per part in the bin, the fraction of it hidden under other parts, seen from above."""
+        ...
+
     def held_part(self) -> int | None:
         """Id of the part the cup holds right now, if any."""
         ...

@@ -29,10 +29,15 @@ class OracleConfig:
 
 
 def select_oracle_grasp(cell: Cell, truth: GroundTruthSource, cfg: OracleConfig, skip: set[int]):
-    """The highest clear, reachable suction site: (part id, plan) or None."""
+    """The highest clear, reachable suction site of an unoccluded part: (candidate, plan) or None.
+
+    Parts with something lying on them come last (lifting one would drag its
+    neighbour along), the least covered first.
+    """
     max_tilt = math.radians(cfg.max_tilt_deg)
     cands = [c for c in truth.grasp_candidates() if c.clear and c.tilt_rad <= max_tilt and c.part_id not in skip]
-    cands.sort(key=lambda c: -c.point_world[2])
+    covered = truth.covered_fractions()
+    cands.sort(key=lambda c: (round(covered.get(c.part_id, 0.0), 2), -c.point_world[2]))
     for c in cands[: cfg.max_candidates_planned]:
         plan = plan_suction_pick(cell, c.point_world, c.normal_world, cfg.pick)
         if plan is not None:

@@ -23,7 +23,7 @@ DOWN = np.diag([1.0, -1.0, -1.0])
 class SuctionPickConfig:
     approach_m: float = 0.10  # stand-off along the normal before the final descent
     press_m: float = 0.003  # how far past the surface the lip is commanded, to make contact
-    transit_z_m: float = 0.32  # tool height for moves between bin and tray
+    transit_z_m: float = 0.26  # tool height for moves between bin and tray
     descend_speed_m_s: float = 0.08
     lift_speed_m_s: float = 0.25
     transit_speed_m_s: float = 0.8
@@ -35,6 +35,7 @@ class SuctionPickConfig:
 
 @dataclass(frozen=True)
 class PickPlan:
+    T_above: np.ndarray  # over the stand-off at transit height, tool pointing straight down
     T_pre: np.ndarray  # stand-off pose, tool +z along −normal
     T_grasp: np.ndarray  # lip on (slightly past) the surface
 
@@ -57,11 +58,35 @@ def plan_suction_pick(cell: Cell, point_m: np.ndarray, normal: np.ndarray, cfg: 
     T_grasp = cell.reachable_tool_pose(make_T(R, np.asarray(point_m) - cfg.press_m * n), yaw_search=True)
     if T_grasp is None:
         return None
-    T_pre = T_grasp.copy()
-    T_pre[:3, 3] = np.asarray(point_m) + cfg.approach_m * n
-    if cell.reachable_tool_pose(T_pre, yaw_search=False) is None:
-        return None
-    return PickPlan(T_pre, T_grasp)
+    # A part tilted towards a wall leaves less room: shorten the stand-off until it fits.
+    for fraction in (1.0, 0.7, 0.5, 0.3):
+        T_pre = T_grasp.copy()
+        T_pre[:3, 3] = np.asarray(point_m) + fraction * cfg.approach_m * n
+        if cell.reachable_tool_pose(T_pre, yaw_search=False) is None:
+            continue
+        T_above = _pointing_down_above(T_pre, cfg.transit_z_m)
+        route = np.vstack([_segment(T_above, T_pre), _segment(T_pre, T_grasp)])
+        if cell.workspace.violation(route) is None and cell.reachable_tool_pose(T_above, yaw_search=False) is not None:
+            return PickPlan(T_above, T_pre, T_grasp)
+    return None
+
+
+def _segment(T0: np.ndarray, T1: np.ndarray, step_m: float = 0.004) -> np.ndarray:
+    """Tool positions every few millimetres along the straight move T0 → T1: (N,3)."""
+    n = max(2, int(np.linalg.norm(T1[:3, 3] - T0[:3, 3]) / step_m) + 2)
+    return T0[:3, 3] + np.linspace(0.0, 1.0, n)[:, None] * (T1[:3, 3] - T0[:3, 3])
+
+
+def _pointing_down_above(T: np.ndarray, z_m: float) -> np.ndarray:
+    """T moved up to height z_m and untilted: tool +z straight down, same heading."""
+    x = T[:3, 0].copy()
+    x[2] = 0.0
+    if np.linalg.norm(x) < 1e-6:
+        x = np.array([1.0, 0.0, 0.0])
+    x /= np.linalg.norm(x)
+    z = np.array([0.0, 0.0, -1.0])
+    R = np.column_stack([x, np.cross(z, x), z])
+    return make_T(R, np.r_[T[:2, 3], max(z_m, T[2, 3])])
 
 
 def execute_suction_pick(cell: Cell, plan: PickPlan, cfg: SuctionPickConfig) -> PickOutcome:
@@ -72,7 +97,8 @@ def execute_suction_pick(cell: Cell, plan: PickPlan, cfg: SuctionPickConfig) -> 
         return PickOutcome(success, reason, cell.time_s() - t0)
 
     try:
-        _travel_above(cell, plan.T_pre, cfg)
+        _lift_to_transit(cell, cfg)
+        cell.move_tool(plan.T_above, cfg.transit_speed_m_s)
         cell.move_tool(plan.T_pre, cfg.transit_speed_m_s)
         cell.move_tool(plan.T_grasp, cfg.descend_speed_m_s)
         cell.set_suction(True)
@@ -81,7 +107,9 @@ def execute_suction_pick(cell: Cell, plan: PickPlan, cfg: SuctionPickConfig) -> 
             cell.set_suction(False)
             cell.move_tool(plan.T_pre, cfg.lift_speed_m_s)
             return done(False, "no_seal")
-        cell.move_tool(plan.T_pre, cfg.lift_speed_m_s)
+        # Lift straight up, not back along the normal: a tilted part often leans
+        # its low edge against a wall or a neighbour, and backing out along the
+        # normal would drive that edge into it.
         _lift_to_transit(cell, cfg)
         if not cell.vacuum_sealed():
             cell.set_suction(False)
@@ -97,14 +125,6 @@ def execute_suction_pick(cell: Cell, plan: PickPlan, cfg: SuctionPickConfig) -> 
         cell.set_suction(False)
         _recover(cell, cfg)
         return done(False, f"motion_failed: {e}")
-
-
-def _travel_above(cell: Cell, T_target: np.ndarray, cfg: SuctionPickConfig) -> None:
-    """Go to the transit height, then over the target at transit height."""
-    _lift_to_transit(cell, cfg)
-    T = T_target.copy()
-    T[2, 3] = max(T_target[2, 3], cfg.transit_z_m)
-    cell.move_tool(T, cfg.transit_speed_m_s)
 
 
 def _lift_to_transit(cell: Cell, cfg: SuctionPickConfig) -> None:

@@ -12,7 +12,7 @@ import mujoco
 import numpy as np
 
 from binpick.cell.interface import Frame
-from binpick.cell.sim import ground_truth
+from binpick.cell.sim import ground_truth, vacuum_hold
 from binpick.cell.sim.config import CAMERA_NAMES, SimCellConfig
 from binpick.cell.sim.faults import bump_velocities, corrupt_frame
 from binpick.cell.sim.ik import ArmIK
@@ -80,6 +80,7 @@ class SimCell:
         self._sealed = False
         self._held: int | None = None
         self._slip_at_s: float | None = None
+        self._seal_blocked = False
         self._sealed_releases = 0
         self._last_frames: dict[str, np.ndarray] = {}
         self._settling = False
@@ -175,6 +176,8 @@ class SimCell:
             if n and self._sealed_releases % n == 0:
                 self._bump()
         self._suction_on = bool(on)
+        if not on:
+            self._seal_blocked = False
         self._on_control_tick()
 
     def vacuum_sealed(self) -> bool:
@@ -203,6 +206,10 @@ class SimCell:
 
     def held_part(self) -> int | None:
         return self._held
+
+    def covered_fractions(self) -> dict[int, float]:
+        vis, _ = self.visibility("overhead")
+        return {pid: 1.0 - v.visible_fraction if v.unoccluded_px else 1.0 for pid, v in vis.items()}
 
     def safety_counters(self) -> dict[str, int]:
         """Measured tool excursions outside the limits, and moves the limits refused."""
@@ -239,17 +246,9 @@ class SimCell:
             raise WorkspaceViolationError(f"move refused: {reason}")
 
     def _on_control_tick(self) -> None:
-        """Runs every control period: pressure switch, adhesion, part bookkeeping, limits."""
+        """Runs every control period: vacuum, part bookkeeping, limits."""
         d, idx = self.data, self.index
-        reading = read_seal(self.model, d, idx.tcp_site, self.tool.cup_radius_m * 0.9, 0.005,
-                            self.config.seal_max_spread_m)
-        part = int(idx.body_part_id[reading.body_id]) if reading.body_id > 0 else 0
-        slipping = self._slip_at_s is not None and d.time >= self._slip_at_s
-        self._sealed = bool(self._suction_on and not self._suction_broken and reading.sealed and part > 0 and not slipping)
-        d.ctrl[idx.suction_actuator] = 1.0 if self._sealed else 0.0
-        self._held = part if self._sealed else None
-        if not self._sealed:
-            self._slip_at_s = None
+        self._update_vacuum()
         tcp = d.site_xpos[idx.tcp_site]
         if not self._measured_limits.allowed(tcp[None])[0]:
             self.workspace_violations += 1
@@ -262,6 +261,38 @@ class SimCell:
                 self._park(pid, "in_tray")
             elif p[2] < 0.05 and not self._in_bin(pid):
                 self._park(pid, "lost")
+
+    def _update_vacuum(self) -> None:
+        """The pressure switch and the hold.
+
+        With the pump on, a lip that sits flat on one part within the adhesion
+        gap gets the adhesion pull; once the gap has closed (< 1 mm) the vacuum
+        is made: the part is held (weld) and the switch reads sealed. The hold
+        ends when the pump stops, the part is torn off (weld force above the
+        cup's pull-off force) or an injected slip fault fires; a torn seal does
+        not re-form until the pump is switched off and on again.
+        """
+        d, idx = self.data, self.index
+        if self._held is not None:
+            eq = idx.part_grip_weld[self._held]
+            torn = vacuum_hold.weld_force_n(self.model, d, eq) > self.config.suction_hold_force_n
+            slipping = self._slip_at_s is not None and d.time >= self._slip_at_s
+            if self._suction_on and not torn and not slipping:
+                return
+            vacuum_hold.release(d, eq)
+            self._held, self._sealed, self._slip_at_s = None, False, None
+            self._seal_blocked = self._suction_on
+            d.ctrl[idx.suction_actuator] = 0.0
+            return
+        pump = self._suction_on and not self._suction_broken and not self._seal_blocked
+        reading = read_seal(self.model, d, idx.tcp_site, self.tool.cup_radius_m * 0.9, 0.005,
+                            self.config.seal_max_spread_m)
+        part = int(idx.body_part_id[reading.body_id]) if reading.body_id > 0 else 0
+        on_part = pump and reading.sealed and part > 0
+        d.ctrl[idx.suction_actuator] = 1.0 if on_part else 0.0
+        if on_part and reading.gap_m < 0.001:
+            vacuum_hold.engage(self.model, d, idx.part_grip_weld[part], idx.cup_body, idx.part_body[part])
+            self._held, self._sealed = part, True
 
     def schedule_slip(self, within_s: float) -> None:
         """Fault hook used by the motion layer when a sealed transport starts."""

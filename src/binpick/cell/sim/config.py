@@ -106,7 +106,8 @@ class SimCellConfig:
     bin: BinConfig = field(default_factory=BinConfig)
     motion: MotionLimits = field(default_factory=MotionLimits)
     faults: FaultConfig = field(default_factory=FaultConfig)
-    suction_gain_n: float = 40.0
+    suction_gain_n: float = 40.0  # adhesion pull that closes the cup onto a surface
+    suction_hold_force_n: float = 60.0  # pull-off force of a sealed cup (≈ 30 mm cup at −0.8 bar)
     seal_max_spread_m: float = 0.003  # lip-to-surface spread tolerated by the pressure switch
     timestep_s: float = 0.002
     control_dt_s: float = 0.02

@@ -25,6 +25,7 @@ class ModelIndex:
     part_dof: dict[int, int]
     part_visual_geom: dict[int, int]
     part_collision_geoms: dict[int, tuple[int, ...]]
+    part_grip_weld: dict[int, int]  # equality id of the cup-part weld
     geom_part_id: np.ndarray  # (ngeom,) uint16, 0 for non-part geoms
     body_part_id: np.ndarray  # (nbody,) int, 0 for non-part bodies
 
@@ -61,6 +62,7 @@ def index_model(model: mujoco.MjModel, n_parts: int) -> ModelIndex:
         part_dof=part_dof,
         part_visual_geom=vis,
         part_collision_geoms=col,
+        part_grip_weld={pid: model.equality(f"grip_{pid}").id for pid in range(1, n_parts + 1)},
         geom_part_id=geom_part,
         body_part_id=body_part,
     )

@@ -28,7 +28,7 @@ DOWN = np.diag([1.0, -1.0, -1.0])
 HOME_POSITION_M = np.array([0.15, 0.36, 0.50])
 BIN_SEED_HEIGHT_M = 0.35
 MAX_JOINT_STEP_RAD = 0.35  # per control period: larger jumps mean a flip through a singularity
-IK_TOL_M, IK_TOL_RAD = 2e-4, 2e-3
+IK_TOL_M, IK_TOL_RAD = 1e-3, 5e-3  # waypoints along a path
 FINAL_TOL_M, FINAL_TOL_RAD = 5e-5, 3e-4
 CONTACT_TOLERANCE_M = 0.001
 
@@ -140,6 +140,8 @@ class ArmMotion:
             last = k == len(poses) - 1
             tol = (FINAL_TOL_M, FINAL_TOL_RAD) if last else (IK_TOL_M, IK_TOL_RAD)
             r = self.ik.solve(poses[k], qs[-1], *tol)
+            if not r.converged(*tol):  # slow convergence near a limit: give it more iterations
+                r = self.ik.solve(poses[k], r.q, *tol)
             if not r.converged(*tol):
                 raise UnreachableError(
                     f"no IK solution at {np.round(poses[k][:3, 3], 3)} m (residual {r.position_error_m * 1e3:.1f} mm); "

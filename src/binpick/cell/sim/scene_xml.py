@@ -77,7 +77,9 @@ def _open_box(name: str, center_xy, inner_xy, wall_h: float, wall_t: float, floo
     cx, cy = center_xy
     hx, hy = inner_xy[0] / 2, inner_xy[1] / 2
     t, h = wall_t / 2, wall_h / 2
-    common = f'contype="1" conaffinity="3" group="0" rgba="{rgba}" material="{material}"'
+    # Smooth plastic walls: priority 1 makes their low friction win over the parts' 0.8.
+    common = (f'contype="1" conaffinity="3" group="0" rgba="{rgba}" material="{material}" '
+              f'priority="1" friction="0.3 0.005 0.0001"')
     return f"""
 <body name="{name}" pos="{cx} {cy} 0">
   <geom name="{name}_floor" type="box" size="{hx + wall_t} {hy + wall_t} {floor_t / 2}" pos="0 0 {floor_t / 2}" {common}/>
@@ -159,7 +161,7 @@ def scene_xml(
   <option timestep="{cfg.timestep_s}" integrator="implicitfast" cone="elliptic" impratio="10"
           solver="Newton" iterations="50" ls_iterations="20">
     <!-- Resting parts sleep: their contacts are skipped until something touches them. -->
-    <flag sleep="enable"/>
+    <flag sleep="enable" multiccd="enable"/>
   </option>
   <visual>
     <global offwidth="{offw}" offheight="{offh}"/>
@@ -200,5 +202,9 @@ def scene_xml(
   <actuator>
     {arm_actuators_xml(cfg.suction_gain_n)}
   </actuator>
+  <equality>
+    <!-- The vacuum's hold on a sealed part: switched on at the seal, off at release or overload. -->
+    {"".join(f'<weld name="grip_{i}" body1="cup" body2="part_{i}" active="false" solref="0.005 1"/>' for i, *_ in instances)}
+  </equality>
 </mujoco>
 """

@@ -10,6 +10,7 @@ from binpick.cell.workspace import Box, WorkspaceLimits
 
 WALL_CLEARANCE_M = 0.03  # how far above the bin rim the tool may travel freely
 SIDE_CLEARANCE_M = 0.003  # gap kept between the cup's rim and a wall inside the bin
+FLOOR_PRESS_M = 0.005  # a cup may be pressed this far past the floor's surface (its bellows give)
 
 
 def cell_workspace(bin_cfg: BinConfig, tool: ToolGeometry) -> WorkspaceLimits:
@@ -20,8 +21,9 @@ def cell_workspace(bin_cfg: BinConfig, tool: ToolGeometry) -> WorkspaceLimits:
         reach=Box((-0.30, -0.60, 0.0), (0.90, 0.80, 1.00)),
         low_z_m=low_z,
         low_zones=(
-            ("bin", _interior(bin_cfg.center_xy_m, bin_cfg.inner_size_m, shrink, bin_cfg.floor_thickness_m, low_z)),
-            ("tray", _interior(bin_cfg.tray_center_xy_m, bin_cfg.tray_inner_size_m, shrink, 0.01, low_z)),
+            ("bin", _interior(bin_cfg.center_xy_m, bin_cfg.inner_size_m, shrink,
+                              bin_cfg.floor_thickness_m - FLOOR_PRESS_M, low_z)),
+            ("tray", _interior(bin_cfg.tray_center_xy_m, bin_cfg.tray_inner_size_m, shrink, 0.01 - FLOOR_PRESS_M, low_z)),
         ),
     )
 

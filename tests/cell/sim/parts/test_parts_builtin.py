@@ -109,9 +109,11 @@ def test_dimensions(parts: dict[str, PartGeometry]) -> None:
 def test_bracket_is_a_hollow_hat(parts: dict[str, PartGeometry], closest_on_surface) -> None:
     p = parts["bracket"]
     assert p.symmetric_about_z
-    np.testing.assert_allclose(p.suction_normals, [[0, 0, 1]])
-    np.testing.assert_allclose(p.suction_sites[0, :2], 0.0, atol=1e-9)
+    # top plate from above, and its underside from inside the hollow (upside-down brackets)
+    np.testing.assert_allclose(p.suction_normals, [[0, 0, 1], [0, 0, -1]])
+    np.testing.assert_allclose(p.suction_sites[:, :2], 0.0, atol=1e-9)
     assert p.suction_sites[0, 2] == pytest.approx(p.visual_vertices[:, 2].max())
+    assert p.suction_sites[1, 2] == pytest.approx(p.visual_vertices[:, 2].max() - 0.003)
     # hollow: the solid is far lighter than its bounding cylinder (sheet metal)
     r, h = 0.0805, p.extent_m()[2]
     assert _visual(p).volume < 0.2 * np.pi * r * r * h

@@ -72,14 +72,20 @@ def _collision_hulls(k: dict[str, np.ndarray]) -> list[Hull]:
 
 
 def bracket(cup_radius_m: float) -> PartGeometry:
-    """The 161 mm strut bracket; one suction site at the top plate centre (normal +z)."""
+    """The 161 mm strut bracket.
+
+    Suction sites: the top plate's centre (normal +z) and, for a bracket lying
+    upside down, the underside of the top plate inside the hollow (normal −z):
+    the cup reaches it through the 130 mm opening. (Seed 001 reports upside-down
+    parts and leaves them; that is a policy's choice, the geometry allows it.)
+    """
     k = bracket_profile()
     profile = np.array([k["q0"], k["q1"], k["q2"], k["q3"], k["p3"], k["p2"], k["p1"], k["p0"]])
     vertices, faces = revolve(profile, VISUAL_SEGMENTS)
     sites, normals = keep_sites_that_fit(
-        np.array([[0.0, 0.0, HEIGHT_M]]),
-        np.array([[0.0, 0.0, 1.0]]),
-        np.array([TOP_RADIUS_M]),
+        np.array([[0.0, 0.0, HEIGHT_M], [0.0, 0.0, HEIGHT_M - THICKNESS_M]]),
+        np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0]]),
+        np.array([TOP_RADIUS_M, float(k["q1"][0])]),
         cup_radius_m,
     )
     return make_part(

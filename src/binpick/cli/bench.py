@@ -1,0 +1,36 @@
+"""``binpick bench …``: measured numbers, written to JSON."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from binpick.cli.common import console, ensure_offscreen_gl, friendly_errors
+
+bench_app = typer.Typer(help="Benchmarks that write measured numbers to JSON.", no_args_is_help=True)
+
+
+@bench_app.command("sim")
+@friendly_errors
+def sim(
+    json_out: Annotated[Path, typer.Option("--json", help="Where to write the results.")],
+    repeats: Annotated[int, typer.Option(help="Renders per camera and kind (median reported).")] = 20,
+    steps: Annotated[int, typer.Option(help="Physics steps per measurement.")] = 2000,
+) -> None:
+    """Physics steps/s with 10 and 20 parts, render ms per camera (RGB, depth, segmentation), IK ms per solve."""
+    ensure_offscreen_gl()
+    from binpick.atomic_io import write_json_atomic
+    from binpick.bench.sim_bench import bench_sim
+
+    with console.status("benchmarking…") as status:
+        result = bench_sim(repeats=repeats, steps=steps, progress=lambda m: status.update(f"benchmarking {m}…"))
+    write_json_atomic(json_out, result)
+    for k, v in result["physics"].items():
+        console.print(f"physics {k}: {v['steps_per_s_sleeping_allowed']:.0f} steps/s "
+                      f"(all awake {v['steps_per_s_all_awake']:.0f})")
+    for cam, v in result["render_ms"].items():
+        console.print(f"render {cam}: rgb {v['rgb_ms']:.1f} ms, depth {v['depth_ms']:.1f} ms, "
+                      f"segmentation {v['segmentation_ms']:.1f} ms")
+    console.print(f"IK: {result['ik']['ms_per_solve']:.2f} ms per solve → {json_out}")
