@@ -20,17 +20,17 @@ def apply_overrides(config: Any, assignments: list[str]) -> Any:
         if "=" not in a:
             raise ConfigError(f"override {a!r} must look like key=value, e.g. faults.slip_rate=0.05")
         key, value = a.split("=", 1)
-        config = _set(config, key.strip().split("."), value.strip(), key)
+        config = _set(config, key.strip().split("."), value.strip(), key.strip(), "")
     return config
 
 
-def _set(obj: Any, path: list[str], value: str, full_key: str) -> Any:
+def _set(obj: Any, path: list[str], value: str, full_key: str, prefix: str) -> Any:
     if not dataclasses.is_dataclass(obj):
         raise ConfigError(f"cannot set {full_key!r}: {type(obj).__name__} has no fields")
     fields = {f.name: f for f in dataclasses.fields(obj)}
     head = path[0]
     if head not in fields:
-        raise UnknownNameError("config key", full_key, _keys(obj))
+        raise UnknownNameError("config key", full_key, _keys(obj, prefix))
     current = getattr(obj, head)
     hints = typing.get_type_hints(type(obj))
     if len(path) == 1:
@@ -41,9 +41,9 @@ def _set(obj: Any, path: list[str], value: str, full_key: str) -> Any:
             raise UnknownNameError(f"{head} entry", path[1], names)
         i = names.index(path[1])
         items = list(current)
-        items[i] = _set(items[i], path[2:], value, full_key)
+        items[i] = _set(items[i], path[2:], value, full_key, f"{prefix}{head}.{path[1]}.")
         return dataclasses.replace(obj, **{head: tuple(items)})
-    return dataclasses.replace(obj, **{head: _set(current, path[1:], value, full_key)})
+    return dataclasses.replace(obj, **{head: _set(current, path[1:], value, full_key, f"{prefix}{head}.")})
 
 
 def _parse(text: str, tp: Any, key: str) -> Any:

@@ -83,7 +83,9 @@ def visibility(
     """Visible and unoccluded pixel counts, and occluders, of each part in one camera.
 
     Each part is rendered alone (the others moved far away in a scratch copy
-    of the state) to get the pixels it would cover; a part ``j`` occludes
+    of the state, the robot hidden) to get the pixels it would cover; the
+    visible pixels are those the full render shows (the robot may hide some);
+    a part ``j`` occludes
     ``i`` where the full render shows ``j`` on at least ``min_overlap_px`` of
     those pixels. Returns the per-part values and the full instance image.
     """
@@ -97,7 +99,7 @@ def visibility(
             scratch.qpos[a : a + 3] = data.qpos[a : a + 3] if other == pid else (0.0, 0.0, -50.0 - other)
         mujoco.mj_kinematics(model, scratch)
         mujoco.mj_camlight(model, scratch)
-        alone = rig.instances(scratch, camera) == pid
+        alone = rig.instances(scratch, camera, hide_robot=True) == pid
         seen_there = full[alone]
         occluders = [int(j) for j in np.unique(seen_there) if j not in (0, pid) and np.sum(seen_there == j) >= min_overlap_px]
         out[pid] = Visibility(pid, int(np.sum(full == pid)), int(alone.sum()), tuple(sorted(occluders)))

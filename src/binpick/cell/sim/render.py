@@ -51,8 +51,10 @@ class CameraRig:
         self.geom_part_id = geom_part_id  # (ngeom,) part id per geom, 0 for non-parts
         self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
         self.option = mujoco.MjvOption()
+        self._parts_only = mujoco.MjvOption()
         for g in range(6):
             self.option.geomgroup[g] = 1 if g in (0, 1, 2) else 0
+            self._parts_only.geomgroup[g] = 1 if g in (0, 2) else 0
 
     def _renderer(self, setup: CameraSetup) -> mujoco.Renderer:
         key = (setup.lens.render.height, setup.lens.render.width)
@@ -85,13 +87,13 @@ class CameraRig:
             r.disable_depth_rendering()
         return apply_lens(setup.lens, depth, nearest=True)
 
-    def instances(self, data: mujoco.MjData, camera: str) -> np.ndarray:
-        """(H,W) uint16 part id per pixel, 0 for background."""
+    def instances(self, data: mujoco.MjData, camera: str, hide_robot: bool = False) -> np.ndarray:
+        """(H,W) uint16 part id per pixel, 0 for background (and the robot)."""
         setup = self.setups[camera]
         r = self._renderer(setup)
         r.enable_segmentation_rendering()
         try:
-            r.update_scene(data, camera=camera, scene_option=self.option)
+            r.update_scene(data, camera=camera, scene_option=self._parts_only if hide_robot else self.option)
             seg = r.render()
         finally:
             r.disable_segmentation_rendering()

@@ -1,0 +1,6 @@
+"""Shared fixtures. The cell renders offscreen through EGL (Mesa) unless told otherwise."""
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
