@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from binpick.cell.sim.config import BinConfig
-from binpick.cell.sim.robot_xml import ToolGeometry
+from binpick.cell.sim.config import ToolGeometry
 from binpick.cell.sim.workspace_layout import cell_workspace
 from binpick.cell.workspace import Box, WorkspaceLimits
 

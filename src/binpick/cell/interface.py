@@ -64,6 +64,13 @@ class Cell(Protocol):
         """
         ...
 
+    def move_tool_until_sealed(self, T_base_tool: np.ndarray, speed_m_s: float | None = None) -> bool:
+        """A guarded move: like ``move_tool``, but stop as soon as the vacuum switch reads sealed.
+
+        Returns whether the cup is sealed at the end. Suction must be on.
+        """
+        ...
+
     def reachable_tool_pose(
         self, T_base_tool: np.ndarray, yaw_search: bool = True
     ) -> np.ndarray | None:

@@ -56,6 +56,10 @@ class GroundTruthSource(Protocol):
 
     def grasp_candidates(self) -> tuple[GraspCandidate, ...]: ...
 
+    def part_surface_points(self, part_id: int) -> np.ndarray:
+        """(N,3) points on the part's surface (its mesh vertices), world frame."""
+        ...
+
     def covered_fractions(self) -> dict[int, float]:
         """Per part in the bin, the fraction of it hidden under other parts, seen from above."""
         ...

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 from binpick.cell.interface import Cell
 from binpick.cell.truth import GroundTruthSource
+from binpick.control.nudge import NudgeConfig, execute_nudge, press_point
 from binpick.control.pick_report import AttemptRecord, PickRunReport
 from binpick.control.suction_pick import SuctionPickConfig, execute_suction_pick, plan_suction_pick
 
@@ -25,7 +26,9 @@ class OracleConfig:
     max_failures_per_part: int = 2
     max_attempts: int = 200
     max_candidates_planned: int = 12  # per cycle, highest first
+    max_nudges: int = 8  # presses on blocking parts when nothing is pickable (0 = never)
     pick: SuctionPickConfig = field(default_factory=SuctionPickConfig)
+    nudge: NudgeConfig = field(default_factory=NudgeConfig)
 
 
 def select_oracle_grasp(cell: Cell, truth: GroundTruthSource, cfg: OracleConfig, skip: set[int]):
@@ -50,6 +53,7 @@ def run_oracle(cell: Cell, truth: GroundTruthSource, cfg: OracleConfig, progress
     failures: Counter[int] = Counter()
     records: list[AttemptRecord] = []
     skipped: dict[int, str] = {}
+    nudges = 0
     cell.home()
     while len(records) < cfg.max_attempts:
         in_bin = {p.id for p in truth.part_states() if p.status == "in_bin"}
@@ -58,6 +62,9 @@ def run_oracle(cell: Cell, truth: GroundTruthSource, cfg: OracleConfig, progress
         wall0, sim0 = time.perf_counter(), cell.time_s()
         chosen = select_oracle_grasp(cell, truth, cfg, set(skipped))
         if chosen is None:
+            if nudges < cfg.max_nudges and _nudge_blocker(cell, truth, cfg, skipped):
+                nudges += 1
+                continue
             break
         cand, plan = chosen
         outcome = execute_suction_pick(cell, plan, cfg.pick)
@@ -87,4 +94,43 @@ def run_oracle(cell: Cell, truth: GroundTruthSource, cfg: OracleConfig, progress
         unreachable=len([p for p in remaining if p not in skipped]),
         skipped=skipped,
         lost=len([p for p in states if p.status == "lost"]),
+        in_tray=len([p for p in states if p.status == "in_tray"]),
+        leftover=leftover_reasons(cell, truth, cfg, skipped),
+        nudges=nudges,
     )
+
+
+def _nudge_blocker(cell: Cell, truth: GroundTruthSource, cfg: OracleConfig, skipped: dict[int, str]) -> bool:
+    """Press over the highest part that blocks the bin (tilted first); True if a press was made."""
+    reasons = leftover_reasons(cell, truth, cfg, skipped)
+    heights = {p.id: p.T_world_part[2, 3] for p in truth.part_states() if p.id in reasons}
+    order = sorted(reasons, key=lambda pid: (not reasons[pid].startswith("tilted"), -heights[pid]))
+    for pid in order:
+        point = press_point(cell, truth.part_surface_points(pid), cfg.nudge)
+        if point is not None and execute_nudge(cell, point, cfg.nudge):
+            for p in [p for p, why in skipped.items() if not why.startswith("no_")]:
+                skipped.pop(p)  # the bin changed: give skipped parts another chance
+            return True
+    return False
+
+
+def leftover_reasons(cell: Cell, truth: GroundTruthSource, cfg: OracleConfig, skipped: dict[int, str]) -> dict[int, str]:
+    """Why each part still in the bin was not picked, so nothing is left unexplained."""
+    max_tilt = math.radians(cfg.max_tilt_deg)
+    in_bin = [p.id for p in truth.part_states() if p.status == "in_bin"]
+    cands = truth.grasp_candidates()
+    out: dict[int, str] = {}
+    for pid in in_bin:
+        mine = [c for c in cands if c.part_id == pid]
+        upright = [c for c in mine if c.tilt_rad <= max_tilt]
+        if pid in skipped:
+            out[pid] = f"gave up after {cfg.max_failures_per_part} failures: {skipped[pid]}"
+        elif not mine:
+            out[pid] = "no_suction_site: no flat face of the part fits the cup"
+        elif not upright:
+            out[pid] = f"tilted: every suction site is tilted more than {cfg.max_tilt_deg:.0f} deg"
+        elif not any(c.clear for c in upright):
+            out[pid] = "covered: every upright suction site is under another part or not flat under the cup"
+        else:
+            out[pid] = "no_reachable_pose: no collision-free stand-off and grasp pose"
+    return out

@@ -22,7 +22,7 @@ DOWN = np.diag([1.0, -1.0, -1.0])
 @dataclass(frozen=True)
 class SuctionPickConfig:
     approach_m: float = 0.10  # stand-off along the normal before the final descent
-    press_m: float = 0.003  # how far past the surface the lip is commanded, to make contact
+    press_m: float = 0.003  # how far past the surface the descent may go before it gives up
     transit_z_m: float = 0.26  # tool height for moves between bin and tray
     descend_speed_m_s: float = 0.08
     lift_speed_m_s: float = 0.25
@@ -65,8 +65,11 @@ def plan_suction_pick(cell: Cell, point_m: np.ndarray, normal: np.ndarray, cfg: 
         if cell.reachable_tool_pose(T_pre, yaw_search=False) is None:
             continue
         T_above = _pointing_down_above(T_pre, cfg.transit_z_m)
-        route = np.vstack([_segment(T_above, T_pre), _segment(T_pre, T_grasp)])
-        if cell.workspace.violation(route) is None and cell.reachable_tool_pose(T_above, yaw_search=False) is not None:
+        T_lift = _pointing_down_above(T_grasp, cfg.transit_z_m)
+        route = np.vstack([_segment(T_above, T_pre), _segment(T_pre, T_grasp), _segment(T_grasp, T_lift)])
+        if cell.workspace.violation(route) is None and all(
+            cell.reachable_tool_pose(T, yaw_search=False) is not None for T in (T_above, T_lift)
+        ):
             return PickPlan(T_above, T_pre, T_grasp)
     return None
 
@@ -100,9 +103,11 @@ def execute_suction_pick(cell: Cell, plan: PickPlan, cfg: SuctionPickConfig) -> 
         _lift_to_transit(cell, cfg)
         cell.move_tool(plan.T_above, cfg.transit_speed_m_s)
         cell.move_tool(plan.T_pre, cfg.transit_speed_m_s)
-        cell.move_tool(plan.T_grasp, cfg.descend_speed_m_s)
+        # Vacuum on before contact and stop the descent at the seal, as industrial
+        # pickers do: pressing on past it tips parts that rest on a neighbour.
         cell.set_suction(True)
-        cell.wait(cfg.seal_wait_s)
+        if not cell.move_tool_until_sealed(plan.T_grasp, cfg.descend_speed_m_s):
+            cell.wait(cfg.seal_wait_s)
         if not cell.vacuum_sealed():
             cell.set_suction(False)
             cell.move_tool(plan.T_pre, cfg.lift_speed_m_s)
@@ -128,15 +133,18 @@ def execute_suction_pick(cell: Cell, plan: PickPlan, cfg: SuctionPickConfig) -> 
 
 
 def _lift_to_transit(cell: Cell, cfg: SuctionPickConfig) -> None:
+    """Rise straight up to the transit height, turning the tool to point down on the way
+    (a tilted tool high over the far side of the bin is out of the arm's reach)."""
     T = cell.tool_pose()
     if T[2, 3] < cfg.transit_z_m - 0.005:
-        T[2, 3] = cfg.transit_z_m
-        cell.move_tool(T, cfg.lift_speed_m_s)
+        cell.move_tool(_pointing_down_above(T, cfg.transit_z_m), cfg.lift_speed_m_s)
 
 
 def _recover(cell: Cell, cfg: SuctionPickConfig) -> None:
-    """After a failed motion: back up to transit height if possible (best effort)."""
-    try:
-        _lift_to_transit(cell, cfg)
-    except CellError:
-        pass
+    """After a failed motion: back up to transit height, else home (best effort)."""
+    for step in (lambda: _lift_to_transit(cell, cfg), cell.home):
+        try:
+            step()
+            return
+        except CellError:
+            continue

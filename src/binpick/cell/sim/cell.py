@@ -22,7 +22,6 @@ from binpick.cell.sim.model_index import ModelIndex, index_model
 from binpick.cell.sim.motion import ArmMotion
 from binpick.cell.sim.parts import PartGeometry, load_part
 from binpick.cell.sim.render import CameraRig, camera_setup
-from binpick.cell.sim.robot_xml import ToolGeometry
 from binpick.cell.sim.scene_xml import scene_xml
 from binpick.cell.sim.spawn import layered_drop_poses, slots_per_layer
 from binpick.cell.sim.suction import read_seal
@@ -37,7 +36,7 @@ class SimCell:
 
     def __init__(self, config: SimCellConfig | None = None) -> None:
         self.config = config or SimCellConfig()
-        self.tool = ToolGeometry()
+        self.tool = self.config.tool
         self.part_types = _load_part_types(self.config.parts, self.tool.cup_radius_m)
         self.setups = {c.name: camera_setup(c) for c in self.config.cameras}
         self.ik = ArmIK(self.tool)
@@ -160,6 +159,10 @@ class SimCell:
     def move_tool(self, T_base_tool: np.ndarray, speed_m_s: float | None = None) -> None:
         self.motion.move_linear(np.asarray(T_base_tool, float), speed_m_s, self._check_path)
 
+    def move_tool_until_sealed(self, T_base_tool: np.ndarray, speed_m_s: float | None = None) -> bool:
+        return self.motion.move_linear(np.asarray(T_base_tool, float), speed_m_s, self._check_path,
+                                       stop=self.vacuum_sealed) or self.vacuum_sealed()
+
     def reachable_tool_pose(self, T_base_tool: np.ndarray, yaw_search: bool = True) -> np.ndarray | None:
         return self.motion.reachable_pose(np.asarray(T_base_tool, float), yaw_search, self._workspace)
 
@@ -206,6 +209,10 @@ class SimCell:
 
     def held_part(self) -> int | None:
         return self._held
+
+    def part_surface_points(self, part_id: int) -> np.ndarray:
+        T = ground_truth.part_pose(self.data, self.index, part_id)
+        return self.part_types[self.part_kind[part_id]].visual_vertices @ T[:3, :3].T + T[:3, 3]
 
     def covered_fractions(self) -> dict[int, float]:
         vis, _ = self.visibility("overhead")

@@ -62,6 +62,22 @@ class BinConfig:
 
 
 @dataclass(frozen=True)
+class ToolGeometry:
+    """Dimensions of the suction tool, metres, in the flange frame (+z out).
+
+    A smaller cup (``--set tool.cup_radius_m=0.01``) suits parts with narrow faces.
+    """
+
+    cup_radius_m: float = 0.015
+    cup_height_m: float = 0.012
+    rod_radius_m: float = 0.008
+    lip_offset_m: float = 0.235  # flange face to cup lip
+    camera_offset_m: float = 0.045  # flange face to the camera bar's lenses
+    stereo_baseline_m: float = 0.15
+    center_camera_offset_y_m: float = 0.035
+
+
+@dataclass(frozen=True)
 class MotionLimits:
     """Cartesian speed and acceleration limits of tool moves (UR-like, modest)."""
 
@@ -104,6 +120,7 @@ class SimCellConfig:
     seed: int = 0
     cameras: tuple[CameraConfig, ...] = field(default_factory=default_cameras)
     bin: BinConfig = field(default_factory=BinConfig)
+    tool: ToolGeometry = field(default_factory=ToolGeometry)
     motion: MotionLimits = field(default_factory=MotionLimits)
     faults: FaultConfig = field(default_factory=FaultConfig)
     suction_gain_n: float = 40.0  # adhesion pull that closes the cup onto a surface

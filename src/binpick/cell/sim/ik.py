@@ -12,7 +12,8 @@ import mink
 import mujoco
 import numpy as np
 
-from binpick.cell.sim.robot_xml import ARM_JOINTS, ToolGeometry, arm_only_model_xml
+from binpick.cell.sim.config import ToolGeometry
+from binpick.cell.sim.robot_xml import ARM_JOINTS, arm_only_model_xml
 
 
 @dataclass(frozen=True)

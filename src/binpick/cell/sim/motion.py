@@ -112,7 +112,17 @@ class ArmMotion:
             if done():
                 return
 
-    def move_linear(self, T_goal: np.ndarray, speed_m_s: float | None, check_path: Callable[[np.ndarray], None]) -> None:
+    def move_linear(
+        self,
+        T_goal: np.ndarray,
+        speed_m_s: float | None,
+        check_path: Callable[[np.ndarray], None],
+        stop: Callable[[], bool] | None = None,
+    ) -> bool:
+        """Execute a planned straight move; with ``stop``, halt where it first returns True.
+
+        Returns True when the move was halted by ``stop``.
+        """
         lim = self.cfg.motion
         v = min(speed_m_s or lim.default_speed_m_s, lim.max_speed_m_s)
         if v <= 0:
@@ -126,8 +136,13 @@ class ArmMotion:
         self.on_move_start(float(times[-1]))
         for k in range(1, len(qs)):
             self._advance(qs[k - 1], qs[k])
+            if stop is not None and stop():
+                self.q_cmd, self.T_cmd = qs[k], poses[k].copy()  # hold the pose reached
+                self.hold(self._on_target, lim.settle_timeout_s)
+                return True
         self.q_cmd, self.T_cmd = qs[-1], T_goal.copy()
         self.hold(self._on_target, lim.settle_timeout_s)
+        return False
 
     def _on_target(self) -> bool:
         err = np.linalg.norm(self.data.site_xpos[self.index.tcp_site] - self.T_cmd[:3, 3])

@@ -13,7 +13,7 @@ ring-lit centre camera look along +z too.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from binpick.cell.sim.config import ToolGeometry
 
 ARM_JOINTS: tuple[str, ...] = (
     "shoulder_pan",
@@ -23,19 +23,6 @@ ARM_JOINTS: tuple[str, ...] = (
     "wrist_2",
     "wrist_3",
 )
-
-
-@dataclass(frozen=True)
-class ToolGeometry:
-    """Dimensions of the suction tool, metres, in the flange frame (+z out)."""
-
-    cup_radius_m: float = 0.015
-    cup_height_m: float = 0.012
-    rod_radius_m: float = 0.008
-    lip_offset_m: float = 0.235  # flange face to cup lip
-    camera_offset_m: float = 0.045  # flange face to the camera bar's lenses
-    stereo_baseline_m: float = 0.15
-    center_camera_offset_y_m: float = 0.035
 
 
 def _camera_quat_along_tool_z() -> str:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from binpick.cell.sim.config import BinConfig
-from binpick.cell.sim.robot_xml import ToolGeometry
+from binpick.cell.sim.config import ToolGeometry
 from binpick.cell.workspace import Box, WorkspaceLimits
 
 WALL_CLEARANCE_M = 0.03  # how far above the bin rim the tool may travel freely

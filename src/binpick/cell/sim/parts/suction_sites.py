@@ -19,6 +19,9 @@ _TOL_M = 1e-7  # boundary tolerance for "on the region"
 _GRID = 40  # grid points along the longer side of a region's bounding box
 
 
+SITE_MARGIN_M = 0.003  # clearance beyond the cup radius wanted at a region's centroid
+
+
 def _plane_basis(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit vectors (3,) spanning the plane perpendicular to unit ``normal``."""
     helper = np.array([1.0, 0.0, 0.0]) if abs(normal[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
@@ -93,6 +96,13 @@ def disc_centre_2d(
         candidates.append(best)
     ang = np.arange(circle_points) * 2 * np.pi / circle_points
     rim = radius * np.column_stack([np.cos(ang), np.sin(ang)])
+    # The centroid wins unless the point farthest from the boundary has clearly
+    # more room and the centroid leaves no margin: a cup that exactly fits (a
+    # 30 mm cup on a 30 mm stem) seals badly under any pose error.
+    if len(candidates) == 2:
+        room = distance_to_segments(np.asarray(candidates), seg_a, seg_b)
+        if room[0] < radius + SITE_MARGIN_M and room[1] > room[0] + 1e-3:
+            candidates = candidates[::-1]
     for c in candidates:
         c = np.asarray(c)
         if not points_in_triangles(c[None], tris)[0]:
