@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from binpick.cli.common import console, ensure_offscreen_gl, friendly_errors
+from binpick.cli.common import console, ensure_offscreen_gl, friendly_errors, results
 
 bench_app = typer.Typer(help="Benchmarks that write measured numbers to JSON.", no_args_is_help=True)
 
@@ -28,9 +28,9 @@ def sim(
         result = bench_sim(repeats=repeats, steps=steps, progress=lambda m: status.update(f"benchmarking {m}…"))
     write_json_atomic(json_out, result)
     for k, v in result["physics"].items():
-        console.print(f"physics {k}: {v['steps_per_s_sleeping_allowed']:.0f} steps/s "
+        results.print(f"physics {k}: {v['steps_per_s_sleeping_allowed']:.0f} steps/s "
                       f"(all awake {v['steps_per_s_all_awake']:.0f})")
     for cam, v in result["render_ms"].items():
-        console.print(f"render {cam}: rgb {v['rgb_ms']:.1f} ms, depth {v['depth_ms']:.1f} ms, "
+        results.print(f"render {cam}: rgb {v['rgb_ms']:.1f} ms, depth {v['depth_ms']:.1f} ms, "
                       f"segmentation {v['segmentation_ms']:.1f} ms")
-    console.print(f"IK: {result['ik']['ms_per_solve']:.2f} ms per solve → {json_out}")
+    results.print(f"IK: {result['ik']['ms_per_solve']:.2f} ms per solve → {json_out}")

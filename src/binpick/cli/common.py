@@ -13,7 +13,8 @@ from rich.console import Console
 
 from binpick.errors import BinpickError
 
-console = Console(stderr=True)
+console = Console(stderr=True)  # progress and status
+results = Console()  # results
 
 
 def friendly_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
@@ -28,6 +29,10 @@ def friendly_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
             raise typer.Exit(code=2) from None
 
     return wrapper
+
+
+def percent(rate: float | None) -> str:
+    return "no attempts" if rate is None else f"{100 * rate:.1f} %"
 
 
 def ensure_offscreen_gl() -> None:

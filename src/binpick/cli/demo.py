@@ -10,7 +10,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from binpick.cli.common import console, ensure_offscreen_gl, friendly_errors
+from binpick.cli.common import ensure_offscreen_gl, friendly_errors, percent, results
 
 
 @friendly_errors
@@ -27,8 +27,8 @@ def demo(
 
     out = out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
     cfg = SimCellConfig(parts=("bracket", "cuboid", "octagonal_prism"), n_parts=parts, seed=seed, light="mixed")
-    console.rule("[bold]binpick demo")
-    console.print(f"cell: UR5e-like arm, suction cup, 4 cameras; {parts} parts ({', '.join(cfg.parts)}), "
+    results.rule("[bold]binpick demo")
+    results.print(f"cell: UR5e-like arm, suction cup, 4 cameras; {parts} parts ({', '.join(cfg.parts)}), "
                   f"light '{cfg.light}', seed {seed}")
     t0 = time.perf_counter()
     result = run_oracle_episodes(sim_cell_factory(cfg), [seed], out / "pick.json", cfg.n_parts, cfg.to_dict())
@@ -40,10 +40,10 @@ def demo(
     table.add_column("sim s", justify="right")
     for r in result["episodes"][0]["records"]:
         table.add_row(str(r["attempt"]), str(r["part_id"]), r["reason"], f"{r['tilt_deg']:.0f}", f"{r['sim_s']:.1f}")
-    console.print(table)
+    results.print(table)
     s = result["summary"]
-    console.print(
-        f"picked {s['picked']}/{s['attempts']} ({100 * s['success_rate']:.1f} %), left in bin {s['remaining']}, "
+    results.print(
+        f"picked {s['picked']}/{s['attempts']} ({percent(s['success_rate'])}), left in bin {s['remaining']}, "
         f"workspace violations {s['workspace_violations']}, {s['wall_s_per_pick']:.2f} s wall per pick, "
         f"total {time.perf_counter() - t0:.0f} s → {out / 'pick.json'}"
     )

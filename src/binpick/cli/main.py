@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import logging
+import sys
+
 import typer
 
 from binpick.cli.bench import bench_app
@@ -13,6 +16,14 @@ app = typer.Typer(
     no_args_is_help=True,
     pretty_exceptions_enable=False,
 )
+
+
+@app.callback()
+def _setup_logging() -> None:
+    """Warnings go to stderr as one line each."""
+    logging.basicConfig(level=logging.WARNING, format="warning: %(message)s", stream=sys.stderr)
+
+
 app.add_typer(sim_app, name="sim")
 app.add_typer(bench_app, name="bench")
 app.command("demo", help="The main job: pick a 12-part bin in the cell and print a summary.")(demo)

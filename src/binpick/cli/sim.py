@@ -18,7 +18,9 @@ from binpick.cli.common import (
     cell_config,
     console,
     ensure_offscreen_gl,
+    results,
     friendly_errors,
+    percent,
 )
 from binpick.errors import UnknownNameError
 
@@ -51,9 +53,9 @@ def pick(
     result = run_oracle_episodes(sim_cell_factory(cfg), list(range(seed, seed + episodes)), json_out,
                                  cfg.n_parts, cfg.to_dict())
     s = result["summary"]
-    console.print(
+    results.print(
         f"[bold]{policy}[/]: picked {s['picked']}/{s['attempts']} attempts "
-        f"({100 * s['success_rate']:.1f} %), remaining {s['remaining']}, unreachable {s['unreachable']}, "
+        f"({percent(s['success_rate'])}), remaining {s['remaining']}, unreachable {s['unreachable']}, "
         f"workspace violations {s['workspace_violations']}, {s['wall_s_per_pick']:.2f} s wall per pick → {json_out}"
     )
 
@@ -79,4 +81,4 @@ def snapshot(
         cell = SimCell(cell_config(parts, part, light, seed, contamination, overrides))
     with console.status("rendering cameras and ground truth…"):
         scene = write_snapshot(cell, out)
-    console.print(f"snapshot of {len(scene['parts'])} parts → {out} ({time.perf_counter() - t0:.1f} s)")
+    results.print(f"snapshot of {len(scene['parts'])} parts → {out} ({time.perf_counter() - t0:.1f} s)")

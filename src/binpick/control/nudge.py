@@ -23,16 +23,20 @@ class NudgeConfig:
     above_m: float = 0.08  # start this far above the press point
     press_depth_m: float = 0.04  # push this far below the part's highest point
     speed_m_s: float = 0.15
+    side_margin_m: float = 0.02
     settle_s: float = 0.6
     transit_z_m: float = 0.26
 
 
 def press_point(cell: Cell, part_points_world: np.ndarray, cfg: NudgeConfig) -> np.ndarray | None:
-    """The highest point of the part where the whole press stroke stays in the workspace."""
+    """The highest point of the part where the whole press stroke stays in the workspace,
+    with ``side_margin_m`` to spare all round: a part that gives way can push the cup aside."""
     order = np.argsort(-part_points_world[:, 2])
+    m = cfg.side_margin_m
+    ring = np.array([[m, 0, 0], [-m, 0, 0], [0, m, 0], [0, -m, 0], [0, 0, 0]])
     for i in order[:400]:
         p = part_points_world[i]
-        stroke = np.array([p + [0, 0, cfg.above_m], p - [0, 0, cfg.press_depth_m]])
+        stroke = np.vstack([p + [0, 0, cfg.above_m] + ring, p - [0, 0, cfg.press_depth_m] + ring])
         if cell.workspace.violation(stroke) is None:
             return p
     return None

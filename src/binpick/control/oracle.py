@@ -102,7 +102,8 @@ def run_oracle(cell: Cell, truth: GroundTruthSource, cfg: OracleConfig, progress
 
 def _nudge_blocker(cell: Cell, truth: GroundTruthSource, cfg: OracleConfig, skipped: dict[int, str]) -> bool:
     """Press over the highest part that blocks the bin (tilted first); True if a press was made."""
-    reasons = leftover_reasons(cell, truth, cfg, skipped)
+    reasons = {pid: why for pid, why in leftover_reasons(cell, truth, cfg, skipped).items()
+               if not why.startswith("no_suction_site")}  # pressing cannot give a part a flat face
     heights = {p.id: p.T_world_part[2, 3] for p in truth.part_states() if p.id in reasons}
     order = sorted(reasons, key=lambda pid: (not reasons[pid].startswith("tilted"), -heights[pid]))
     for pid in order:

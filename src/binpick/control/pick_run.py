@@ -6,6 +6,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from binpick.atomic_io import write_json_atomic
@@ -27,14 +28,16 @@ def run_oracle_episodes(
     oracle = oracle or OracleConfig()
     reports: list[PickRunReport] = []
     episodes = []
+    first_cell = make_cell(seeds[0])  # a bad part or config fails here, before any progress is drawn
     with Progress(
         TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
         TextColumn("{task.fields[info]}"), TimeElapsedColumn(), transient=False,
+        console=Console(stderr=True),
     ) as bar:
         for seed in seeds:
             task = bar.add_task(f"seed {seed}: settling bin", total=n_parts, info="")
             t0 = time.perf_counter()
-            cell = make_cell(seed)
+            cell = first_cell if seed == seeds[0] else make_cell(seed)
             bar.update(task, description=f"seed {seed}: picking")
 
             def on_attempt(rec, task=task):

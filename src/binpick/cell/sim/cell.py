@@ -6,6 +6,7 @@ oracle and the benchmarks, :class:`binpick.cell.truth.GroundTruthSource`.
 
 from __future__ import annotations
 
+import logging
 import re
 
 import mujoco
@@ -29,6 +30,8 @@ from binpick.cell.sim.workspace_layout import cell_workspace, in_box_xy
 from binpick.cell.truth import GraspCandidate, PartState, Visibility
 from binpick.cell.workspace import WorkspaceLimits
 from binpick.errors import UnknownNameError, WorkspaceViolationError
+
+log = logging.getLogger(__name__)
 
 
 class SimCell:
@@ -80,6 +83,7 @@ class SimCell:
         self._held: int | None = None
         self._slip_at_s: float | None = None
         self._seal_blocked = False
+        self._outside = False
         self._sealed_releases = 0
         self._last_frames: dict[str, np.ndarray] = {}
         self._settling = False
@@ -257,8 +261,10 @@ class SimCell:
         d, idx = self.data, self.index
         self._update_vacuum()
         tcp = d.site_xpos[idx.tcp_site]
-        if not self._measured_limits.allowed(tcp[None])[0]:
+        outside = not self._measured_limits.allowed(tcp[None])[0]
+        if outside and not self._outside:  # count excursions, not control periods
             self.workspace_violations += 1
+        self._outside = outside
         for pid in self._live_parts():
             if pid == self._held or self._settling:
                 continue
@@ -298,7 +304,9 @@ class SimCell:
         on_part = pump and reading.sealed and part > 0
         d.ctrl[idx.suction_actuator] = 1.0 if on_part else 0.0
         if on_part and reading.gap_m < 0.001:
-            vacuum_hold.engage(self.model, d, idx.part_grip_weld[part], idx.cup_body, idx.part_body[part])
+            vacuum_hold.engage(self.model, d, idx.part_grip_weld[part], idx.cup_body, idx.part_body[part],
+                               reading.gap_m)
+            d.ctrl[idx.suction_actuator] = 0.0  # the weld holds now; adhesion pulling on would fight it
             self._held, self._sealed = part, True
 
     def schedule_slip(self, within_s: float) -> None:
@@ -351,6 +359,11 @@ def _load_part_types(specs: tuple[str, ...], cup_radius_m: float) -> dict[str, P
     out: dict[str, PartGeometry] = {}
     for spec in dict.fromkeys(specs):
         geo = load_part(spec, cup_radius_m=cup_radius_m)
+        if len(geo.suction_sites) == 0:
+            log.warning(
+                "part %s has no flat face where the %.0f mm suction cup fits: it cannot be picked by suction; "
+                "a smaller cup may fit (--set tool.cup_radius_m=0.008)", geo.name, 2e3 * cup_radius_m,
+            )
         key = re.sub(r"[^A-Za-z0-9_]", "_", geo.name) or "part"
         while key in out:
             key += "_"

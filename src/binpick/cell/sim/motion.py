@@ -137,7 +137,10 @@ class ArmMotion:
         for k in range(1, len(qs)):
             self._advance(qs[k - 1], qs[k])
             if stop is not None and stop():
-                self.q_cmd, self.T_cmd = qs[k], poses[k].copy()  # hold the pose reached
+                # Hold where the arm is, not where the command had got to: the servo
+                # lags the command, and driving on through the lag would press on.
+                self.q_cmd = self.data.qpos[self.index.arm_qpos].copy()
+                self.T_cmd = self.ik.forward(self.q_cmd)
                 self.hold(self._on_target, lim.settle_timeout_s)
                 return True
         self.q_cmd, self.T_cmd = qs[-1], T_goal.copy()

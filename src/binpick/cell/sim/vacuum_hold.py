@@ -13,11 +13,17 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+LIP_CLEARANCE_M = 0.0002
 
-def engage(model: mujoco.MjModel, data: mujoco.MjData, eq_id: int, cup_body: int, part_body: int) -> None:
-    """Activate the weld, freezing the part's current pose relative to the cup."""
+
+def engage(
+    model: mujoco.MjModel, data: mujoco.MjData, eq_id: int, cup_body: int, part_body: int, lip_gap_m: float
+) -> None:
+    """Activate the weld, holding the part as it is relative to the cup but with the
+    surface exactly on the lip (``lip_gap_m`` closed), so weld and contact do not fight."""
     R_wc = data.xmat[cup_body].reshape(3, 3)
     p_cp = R_wc.T @ (data.xpos[part_body] - data.xpos[cup_body])
+    p_cp[2] -= lip_gap_m - LIP_CLEARANCE_M  # the cup's +z is the tool axis, out of the cup
     q_cp = np.zeros(4)
     mujoco.mju_mulQuat(q_cp, _conj(data.xquat[cup_body]), data.xquat[part_body])
     model.eq_data[eq_id, 0:3] = 0.0  # anchor at the part's origin
