@@ -12,9 +12,8 @@ import numpy as np
 
 from binpick.cell.sim.cell import SimCell
 from binpick.cell.sim.config import SimCellConfig
-from binpick.geometry.transforms import make_T
+from binpick.geometry.transforms import R_TOOL_DOWN, make_T
 
-DOWN = np.diag([1.0, -1.0, -1.0])
 
 
 def _median_ms(fn: Callable[[], object], repeats: int) -> float:
@@ -68,7 +67,7 @@ def ik_ms_per_solve(cell: SimCell, n: int, seed: int = 0) -> dict[str, float]:
             b.center_xy_m[1] + rng.uniform(-0.4, 0.4) * b.inner_size_m[1],
             rng.uniform(0.05, 0.3),
         ])
-        T = make_T(DOWN, p)
+        T = make_T(R_TOOL_DOWN, p)
         t0 = time.perf_counter()
         r = cell.ik.solve(T, cell.motion.q_bin, 5e-5, 3e-4)
         times.append(time.perf_counter() - t0)

@@ -77,6 +77,13 @@ class WorkspaceLimits:
         )
 
 
+def segment_points(p0_m: np.ndarray, p1_m: np.ndarray, step_m: float = 0.004) -> np.ndarray:
+    """Points at most ``step_m`` apart along the segment p0 → p1, both ends included: (N,3)."""
+    p0, p1 = np.asarray(p0_m, float), np.asarray(p1_m, float)
+    n = max(2, int(np.ceil(np.linalg.norm(p1 - p0) / step_m)) + 1)
+    return p0 + np.linspace(0.0, 1.0, n)[:, None] * (p1 - p0)
+
+
 def _points(points_m: np.ndarray) -> np.ndarray:
     p = np.atleast_2d(np.asarray(points_m, dtype=float))
     if p.ndim != 2 or p.shape[1] != 3:

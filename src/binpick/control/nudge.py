@@ -13,9 +13,8 @@ import numpy as np
 
 from binpick.cell.interface import Cell
 from binpick.errors import CellError
-from binpick.geometry.transforms import make_T
+from binpick.geometry.transforms import R_TOOL_DOWN, make_T
 
-DOWN = np.diag([1.0, -1.0, -1.0])
 
 
 @dataclass(frozen=True)
@@ -49,10 +48,10 @@ def execute_nudge(cell: Cell, point_world: np.ndarray, cfg: NudgeConfig) -> bool
         if T[2, 3] < cfg.transit_z_m - 0.005:
             T[2, 3] = cfg.transit_z_m
             cell.move_tool(T, cfg.speed_m_s * 2)
-        cell.move_tool(make_T(DOWN, np.r_[point_world[:2], max(cfg.transit_z_m, point_world[2] + cfg.above_m)]))
-        cell.move_tool(make_T(DOWN, point_world + [0, 0, cfg.above_m]), cfg.speed_m_s * 2)
-        cell.move_tool(make_T(DOWN, point_world - [0, 0, cfg.press_depth_m]), cfg.speed_m_s)
-        cell.move_tool(make_T(DOWN, np.r_[point_world[:2], cfg.transit_z_m]), cfg.speed_m_s * 2)
+        cell.move_tool(make_T(R_TOOL_DOWN, np.r_[point_world[:2], max(cfg.transit_z_m, point_world[2] + cfg.above_m)]))
+        cell.move_tool(make_T(R_TOOL_DOWN, point_world + [0, 0, cfg.above_m]), cfg.speed_m_s * 2)
+        cell.move_tool(make_T(R_TOOL_DOWN, point_world - [0, 0, cfg.press_depth_m]), cfg.speed_m_s)
+        cell.move_tool(make_T(R_TOOL_DOWN, np.r_[point_world[:2], cfg.transit_z_m]), cfg.speed_m_s * 2)
         cell.wait(cfg.settle_s)
         return True
     except CellError:

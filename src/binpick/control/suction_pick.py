@@ -13,10 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from binpick.cell.interface import Cell
+from binpick.cell.workspace import segment_points
 from binpick.errors import CellError
-from binpick.geometry.transforms import R_align_z, make_T
+from binpick.geometry.transforms import R_TOOL_DOWN, R_align_z, make_T
 
-DOWN = np.diag([1.0, -1.0, -1.0])
 
 
 @dataclass(frozen=True)
@@ -66,7 +66,7 @@ def plan_suction_pick(cell: Cell, point_m: np.ndarray, normal: np.ndarray, cfg: 
             continue
         T_above = _pointing_down_above(T_pre, cfg.transit_z_m)
         T_lift = _pointing_down_above(T_grasp, cfg.transit_z_m)
-        route = np.vstack([_segment(T_above, T_pre), _segment(T_pre, T_grasp), _segment(T_grasp, T_lift)])
+        route = np.vstack([_tcp_segment(T_above, T_pre), _tcp_segment(T_pre, T_grasp), _tcp_segment(T_grasp, T_lift)])
         if cell.workspace.violation(route) is None and all(
             cell.reachable_tool_pose(T, yaw_search=False) is not None for T in (T_above, T_lift)
         ):
@@ -74,10 +74,8 @@ def plan_suction_pick(cell: Cell, point_m: np.ndarray, normal: np.ndarray, cfg: 
     return None
 
 
-def _segment(T0: np.ndarray, T1: np.ndarray, step_m: float = 0.004) -> np.ndarray:
-    """Tool positions every few millimetres along the straight move T0 → T1: (N,3)."""
-    n = max(2, int(np.linalg.norm(T1[:3, 3] - T0[:3, 3]) / step_m) + 2)
-    return T0[:3, 3] + np.linspace(0.0, 1.0, n)[:, None] * (T1[:3, 3] - T0[:3, 3])
+def _tcp_segment(T0: np.ndarray, T1: np.ndarray) -> np.ndarray:
+    return segment_points(T0[:3, 3], T1[:3, 3])
 
 
 def _pointing_down_above(T: np.ndarray, z_m: float) -> np.ndarray:
@@ -119,7 +117,7 @@ def execute_suction_pick(cell: Cell, plan: PickPlan, cfg: SuctionPickConfig) -> 
         if not cell.vacuum_sealed():
             cell.set_suction(False)
             return done(False, "dropped_during_lift")
-        cell.move_tool(make_T(DOWN, np.r_[cfg.place_xy_m, cfg.place_z_m]), cfg.transit_speed_m_s)
+        cell.move_tool(make_T(R_TOOL_DOWN, np.r_[cfg.place_xy_m, cfg.place_z_m]), cfg.transit_speed_m_s)
         if not cell.vacuum_sealed():
             cell.set_suction(False)
             return done(False, "dropped_in_transport")

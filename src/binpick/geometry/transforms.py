@@ -273,3 +273,8 @@ def R_to_euler_zyz(R: np.ndarray) -> tuple[float, float, float]:
     else:  # beta ≈ pi: upper-left block ≈ [[-c, -s], [-s, c]] with angle alpha - gamma
         alpha, gamma = float(np.arctan2(-R[1, 0], -R[0, 0])), 0.0
     return alpha, beta, gamma
+
+
+# A tool frame whose +z (approach axis) points straight down, x along the base x axis.
+R_TOOL_DOWN = np.diag([1.0, -1.0, -1.0])
+R_TOOL_DOWN.setflags(write=False)

@@ -3,9 +3,8 @@ import pytest
 
 from binpick.cell.sim.cell import SimCell
 from binpick.cell.sim.config import SimCellConfig
-from binpick.geometry.transforms import make_T
+from binpick.geometry.transforms import R_TOOL_DOWN, make_T
 
-DOWN = np.diag([1.0, -1.0, -1.0])
 
 
 @pytest.fixture(scope="module")
@@ -20,4 +19,4 @@ def look_with(cell: SimCell, camera: str) -> None:
     if camera == "overhead":
         cell.home()
     else:
-        cell.move_tool(make_T(DOWN, np.r_[cell.config.bin.center_xy_m, 0.42]), 0.8)
+        cell.move_tool(make_T(R_TOOL_DOWN, np.r_[cell.config.bin.center_xy_m, 0.42]), 0.8)

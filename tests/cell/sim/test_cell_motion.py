@@ -8,7 +8,7 @@ from binpick.cell.truth import GroundTruthSource
 from binpick.control.suction_pick import SuctionPickConfig, plan_suction_pick
 from binpick.errors import WorkspaceViolationError
 from binpick.geometry.transforms import make_T, rotation_about_axis, rotation_angle_between
-from tests.cell.sim.conftest import DOWN
+from binpick.geometry.transforms import R_TOOL_DOWN as DOWN
 
 
 def test_sim_cell_implements_the_interfaces(box_cell):

@@ -17,14 +17,13 @@ import numpy as np
 from binpick.cell.sim.config import SimCellConfig
 from binpick.cell.sim.ik import ArmIK
 from binpick.cell.sim.model_index import ModelIndex
-from binpick.cell.workspace import WorkspaceLimits
+from binpick.cell.workspace import WorkspaceLimits, segment_points
 from binpick.errors import UnreachableError
 from binpick.geometry.trajectory import cartesian_path
-from binpick.geometry.transforms import rotation_about_axis
+from binpick.geometry.transforms import R_TOOL_DOWN, rotation_about_axis
 
 # A joint configuration with the tool pointing down, like UR's own home.
 Q_REFERENCE = np.array([-1.5708, -1.5708, 1.5708, -1.5708, -1.5708, 0.0])
-DOWN = np.diag([1.0, -1.0, -1.0])
 HOME_POSITION_M = np.array([0.15, 0.36, 0.50])
 BIN_SEED_HEIGHT_M = 0.35
 MAX_JOINT_STEP_RAD = 0.35  # per control period: larger jumps mean a flip through a singularity
@@ -74,7 +73,7 @@ class ArmMotion:
         q = q_seed
         for p in positions:
             T = np.eye(4)
-            T[:3, :3], T[:3, 3] = DOWN, p
+            T[:3, :3], T[:3, 3] = R_TOOL_DOWN, p
             for _ in range(10):  # a far target: walk there in a few solves
                 r = self.ik.solve(T, q)
                 q = r.q
@@ -129,9 +128,7 @@ class ArmMotion:
             raise ValueError(f"speed_m_s must be positive, got {speed_m_s}")
         times, poses = cartesian_path(self.T_cmd, T_goal, v, lim.max_accel_m_s2, lim.max_angular_speed_rad_s,
                                       lim.max_angular_accel_rad_s2, self.cfg.control_dt_s)
-        p0, p1 = self.T_cmd[:3, 3], T_goal[:3, 3]
-        n_dense = max(2, int(np.linalg.norm(p1 - p0) / 0.004) + 2)
-        check_path(p0 + np.linspace(0, 1, n_dense)[:, None] * (p1 - p0))
+        check_path(segment_points(self.T_cmd[:3, 3], T_goal[:3, 3]))
         qs = self._joint_path(poses)
         self.on_move_start(float(times[-1]))
         for k in range(1, len(qs)):
