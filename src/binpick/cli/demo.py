@@ -39,7 +39,8 @@ def demo(
     table.add_column("tilt °", justify="right")
     table.add_column("sim s", justify="right")
     for r in result["episodes"][0]["records"]:
-        table.add_row(str(r["attempt"]), str(r["part_id"]), r["reason"], f"{r['tilt_deg']:.0f}", f"{r['sim_s']:.1f}")
+        table.add_row(str(r["attempt"]), f"{r['part_name']} #{r['part_id']}", r["reason"], f"{r['tilt_deg']:.0f}",
+                      f"{r['sim_s']:.1f}")
     results.print(table)
     s = result["summary"]
     results.print(

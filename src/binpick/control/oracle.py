@@ -13,6 +13,8 @@ import time
 from collections import Counter
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from binpick.cell.interface import Cell
 from binpick.cell.truth import GroundTruthSource
 from binpick.control.nudge import NudgeConfig, execute_nudge, press_point
@@ -54,12 +56,14 @@ def run_oracle(cell: Cell, truth: GroundTruthSource, cfg: OracleConfig, progress
     records: list[AttemptRecord] = []
     skipped: dict[int, str] = {}
     nudges = 0
+    names = {p.id: p.name for p in truth.part_states()}
     cell.home()
     while len(records) < cfg.max_attempts:
         in_bin = {p.id for p in truth.part_states() if p.status == "in_bin"}
         if not in_bin:
             break
         wall0, sim0 = time.perf_counter(), cell.time_s()
+        wait_until_still(cell, truth)
         chosen = select_oracle_grasp(cell, truth, cfg, set(skipped))
         if chosen is None:
             if nudges < cfg.max_nudges and _nudge_blocker(cell, truth, cfg, skipped):
@@ -72,6 +76,7 @@ def run_oracle(cell: Cell, truth: GroundTruthSource, cfg: OracleConfig, progress
             AttemptRecord(
                 attempt=len(records) + 1,
                 part_id=cand.part_id,
+                part_name=names.get(cand.part_id, "?"),
                 success=outcome.success,
                 reason=outcome.reason,
                 tilt_deg=math.degrees(cand.tilt_rad),
@@ -113,6 +118,18 @@ def _nudge_blocker(cell: Cell, truth: GroundTruthSource, cfg: OracleConfig, skip
                 skipped.pop(p)  # the bin changed: give skipped parts another chance
             return True
     return False
+
+
+def wait_until_still(cell: Cell, truth: GroundTruthSource, tol_m: float = 0.001, period_s: float = 0.1,
+                     max_s: float = 2.0) -> None:
+    """Let the bin come to rest: plan only on parts that moved less than ``tol_m`` in ``period_s``."""
+    before = {p.id: p.T_world_part[:3, 3] for p in truth.part_states() if p.status == "in_bin"}
+    for _ in range(int(max_s / period_s)):
+        cell.wait(period_s)
+        now = {p.id: p.T_world_part[:3, 3] for p in truth.part_states() if p.status == "in_bin"}
+        if all(np.linalg.norm(now[i] - before[i]) < tol_m for i in now if i in before):
+            return
+        before = now
 
 
 def leftover_reasons(cell: Cell, truth: GroundTruthSource, cfg: OracleConfig, skipped: dict[int, str]) -> dict[int, str]:

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 class AttemptRecord:
     attempt: int
     part_id: int | None
+    part_name: str
     success: bool
     reason: str  # "picked" or why it failed
     tilt_deg: float
