@@ -72,3 +72,20 @@ def test_bad_config_names_the_problem(bad):
 
     with pytest.raises(ConfigError):
         SimCellConfig(**bad)
+
+
+def test_slips_drop_parts_during_transport():
+    cell = SimCell(_small(6, faults=FaultConfig(slip_rate=1.0)))
+    report = run_oracle(cell, cell, OracleConfig(max_attempts=2, max_nudges=0))
+    assert report.picked == 0 and report.attempts == 2
+    assert set(report.failure_reasons) == {"dropped_in_transport"}
+
+
+def test_a_bump_shoves_the_bin_contents_mid_run():
+    cell = SimCell(_small(7, faults=FaultConfig(bump_every_picks=1)))
+    before = {s.id: s.T_world_part[:3, 3].copy() for s in cell.part_states()}
+    report = run_oracle(cell, cell, OracleConfig(max_attempts=1))
+    assert report.picked == 1
+    after = {s.id: s.T_world_part[:3, 3] for s in cell.part_states() if s.status == "in_bin"}
+    moved = [np.linalg.norm(after[i] - before[i]) for i in after]
+    assert max(moved) > 0.01

@@ -33,6 +33,8 @@ from binpick.errors import UnknownNameError, WorkspaceViolationError
 
 log = logging.getLogger(__name__)
 
+FOOTPRINT_MARGIN_M = 0.002
+
 
 class SimCell:
     """A simulated cell episode; ``reset(seed)`` starts a fresh bin."""
@@ -209,7 +211,10 @@ class SimCell:
     def grasp_candidates(self) -> tuple[GraspCandidate, ...]:
         geo = {pid: self.part_types[self.part_kind[pid]] for pid in self.index.part_ids}
         live = [p for p in self._live_parts() if p != self._held]
-        return ground_truth.grasp_candidates(self.model, self.data, self.index, geo, live, self.tool.cup_radius_m)
+        # The footprint checked is the cup plus a few millimetres: a lip that only
+        # just fits leaks as soon as the part shifts under it.
+        footprint = self.tool.cup_radius_m + FOOTPRINT_MARGIN_M
+        return ground_truth.grasp_candidates(self.model, self.data, self.index, geo, live, footprint)
 
     def held_part(self) -> int | None:
         return self._held
@@ -310,9 +315,11 @@ class SimCell:
             self._held, self._sealed = part, True
 
     def schedule_slip(self, within_s: float) -> None:
-        """Fault hook used by the motion layer when a sealed transport starts."""
+        """Fault hook called at the start of every move: a held part may slip off during
+        transport (a move that starts above the bin's rim, not the lift out of the pile)."""
         rate = self.config.faults.slip_rate
-        if self._sealed and rate > 0 and self._rng_faults.random() < rate:
+        above_rim = self.data.site_xpos[self.index.tcp_site][2] > self.config.bin.wall_height_m + 0.05
+        if self._sealed and above_rim and rate > 0 and self._rng_faults.random() < rate:
             self._slip_at_s = float(self.data.time + self._rng_faults.uniform(0.1, max(0.2, within_s)))
 
     def _bump(self) -> None:

@@ -123,7 +123,7 @@ class SimCellConfig:
     tool: ToolGeometry = field(default_factory=ToolGeometry)
     motion: MotionLimits = field(default_factory=MotionLimits)
     faults: FaultConfig = field(default_factory=FaultConfig)
-    suction_gain_n: float = 40.0  # adhesion pull that closes the cup onto a surface
+    suction_gain_n: float = 10.0  # adhesion pull that closes the last millimetres onto a surface (gentle: light parts jump)
     suction_hold_force_n: float = 60.0  # pull-off force of a sealed cup (≈ 30 mm cup at −0.8 bar)
     seal_max_spread_m: float = 0.003  # lip-to-surface spread tolerated by the pressure switch
     timestep_s: float = 0.002

@@ -1,8 +1,8 @@
 """The sealed cup's hold: a weld between cup and part while the vacuum is on.
 
-MuJoCo's adhesion actuator pulls the cup onto the surface and closes the seal,
-but a single adhesion force lets a part pivot about its contacts and peel
-off when a neighbour or a wall drags at it. A sealed vacuum cup instead holds
+MuJoCo's adhesion actuator pulls the cup onto the surface over the last
+millimetres and closes the seal, but adhesion alone lets a part pivot about
+its contacts and peel off when a neighbour or a wall drags at it. A sealed vacuum cup instead holds
 a part rigidly until the pull-off force is exceeded: the weld does that, and
 breaks (the part is torn off) when its constraint force exceeds
 ``hold_force_n``.
