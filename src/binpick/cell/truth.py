@@ -44,6 +44,7 @@ class GraspCandidate:
     point_world: np.ndarray  # (3,) metres, on the part surface
     normal_world: np.ndarray  # (3,) unit, out of the surface
     clear: bool  # nothing above it over the cup's footprint and the surface is flat there
+    obstruction: str = ""  # why not clear: "covered" (another part above), "not_flat" (edge, step, hole)
 
     @property
     def tilt_rad(self) -> float:

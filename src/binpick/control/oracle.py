@@ -147,8 +147,10 @@ def leftover_reasons(cell: Cell, truth: GroundTruthSource, cfg: OracleConfig, sk
             out[pid] = "no_suction_site: no flat face of the part fits the cup"
         elif not upright:
             out[pid] = f"tilted: every suction site is tilted more than {cfg.max_tilt_deg:.0f} deg"
+        elif any(c.obstruction == "covered" for c in upright):
+            out[pid] = "covered: its upright suction sites lie under other parts"
         elif not any(c.clear for c in upright):
-            out[pid] = "covered: every upright suction site is under another part or not flat under the cup"
+            out[pid] = "not_flat: no upright suction site is flat and whole under the cup"
         else:
             out[pid] = "no_reachable_pose: no collision-free stand-off and grasp pose"
     return out

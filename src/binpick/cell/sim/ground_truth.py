@@ -49,12 +49,13 @@ def grasp_candidates(
         for p_local, n_local in zip(geo.suction_sites, geo.suction_normals, strict=True):
             p = T[:3, :3] @ p_local + T[:3, 3]
             n = T[:3, :3] @ n_local
-            clear = _footprint_clear(model, data, index, pid, p, n, footprint_radius_m, geom)
-            out.append(GraspCandidate(pid, p, n, clear))
+            obstruction = _footprint_obstruction(model, data, index, pid, p, n, footprint_radius_m, geom)
+            out.append(GraspCandidate(pid, p, n, not obstruction, obstruction))
     return tuple(out)
 
 
-def _footprint_clear(model, data, index, pid, p, n, radius, geom) -> bool:
+def _footprint_obstruction(model, data, index, pid, p, n, radius, geom) -> str:
+    """'' when the footprint is clear, else 'covered' or 'not_flat'."""
     u = np.cross(n, [1.0, 0.0, 0.0])
     if np.linalg.norm(u) < 0.1:
         u = np.cross(n, [0.0, 1.0, 0.0])
@@ -64,11 +65,12 @@ def _footprint_clear(model, data, index, pid, p, n, radius, geom) -> bool:
     for off in offsets:
         start = p + off + CLEARANCE_RAY_M * n
         d = mujoco.mj_ray(model, data, start, -n, GROUPS_WORLD_AND_PART_VISUALS, 1, -1, geom)
-        if d < 0 or geom[0] < 0 or index.geom_part_id[geom[0]] != pid:
-            return False
-        if abs(d - CLEARANCE_RAY_M) > FLAT_TOLERANCE_M:
-            return False
-    return True
+        hit = int(index.geom_part_id[geom[0]]) if d >= 0 and geom[0] >= 0 else 0
+        if hit not in (0, pid) and d < CLEARANCE_RAY_M - FLAT_TOLERANCE_M:
+            return "covered"
+        if hit != pid or abs(d - CLEARANCE_RAY_M) > FLAT_TOLERANCE_M:
+            return "not_flat"
+    return ""
 
 
 def visibility(
