@@ -41,10 +41,10 @@ def run_oracle_episodes(
             bar.update(task, description=f"seed {seed}: picking")
 
             def on_attempt(rec, task=task):
-                bar.update(task, completed=sum(r.success for r in cell_records), info=f"last: {rec.reason}")
+                bar.advance(task, 1 if rec.success else 0)
+                bar.update(task, info=f"last: {rec.reason[:60]}")
 
-            cell_records: list = []
-            report = run_oracle(cell, cell, oracle, progress=lambda r: (cell_records.append(r), on_attempt(r)))
+            report = run_oracle(cell, cell, oracle, progress=on_attempt)
             report = report.with_cell_counters(**cell.safety_counters())
             bar.update(task, completed=report.picked, info=f"{report.picked} picked in {time.perf_counter() - t0:.0f} s")
             reports.append(report)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 
 from binpick.errors import ConfigError, UnknownNameError
@@ -148,8 +147,3 @@ class SimCellConfig:
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
-
-
-def fovy_for_height(height_px: int, fy_px: float) -> float:
-    """Vertical field of view (rad) of a pinhole of the given height and focal length."""
-    return 2.0 * math.atan(height_px / 2.0 / fy_px)

@@ -9,13 +9,14 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from binpick.cell.sim.scene_xml import RAY_GROUPS_WORLD_AND_PARTS
+
 from binpick.cell.sim.model_index import ModelIndex
 from binpick.cell.sim.parts import PartGeometry
 from binpick.cell.sim.render import CameraRig
 from binpick.cell.truth import GraspCandidate, Visibility
 from binpick.geometry.transforms import make_T, R_from_quat_wxyz
 
-GROUPS_WORLD_AND_PART_VISUALS = np.array([1, 0, 1, 0, 0, 0], dtype=np.uint8)
 CLEARANCE_RAY_M = 0.4
 FLAT_TOLERANCE_M = 0.002
 
@@ -64,7 +65,7 @@ def _footprint_obstruction(model, data, index, pid, p, n, radius, geom) -> str:
     offsets = [np.zeros(3)] + [radius * (np.cos(a) * u + np.sin(a) * v) for a in np.linspace(0, 2 * np.pi, 12, endpoint=False)]
     for off in offsets:
         start = p + off + CLEARANCE_RAY_M * n
-        d = mujoco.mj_ray(model, data, start, -n, GROUPS_WORLD_AND_PART_VISUALS, 1, -1, geom)
+        d = mujoco.mj_ray(model, data, start, -n, RAY_GROUPS_WORLD_AND_PARTS, 1, -1, geom)
         hit = int(index.geom_part_id[geom[0]]) if d >= 0 and geom[0] >= 0 else 0
         if hit not in (0, pid) and d < CLEARANCE_RAY_M - FLAT_TOLERANCE_M:
             return "covered"

@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 
 from binpick.cell.sim.config import ToolGeometry
-from binpick.cell.sim.robot_xml import ARM_JOINTS, arm_only_model_xml
+from binpick.cell.sim.robot_xml import arm_only_model_xml
 
 
 @dataclass(frozen=True)
@@ -70,7 +70,3 @@ class ArmIK:
             if pos_err <= tol_m and rot_err <= tol_rad:
                 break
         return IKResult(self.configuration.q.copy(), pos_err, rot_err, it)
-
-
-def joint_names() -> tuple[str, ...]:
-    return ARM_JOINTS

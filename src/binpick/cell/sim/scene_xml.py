@@ -21,6 +21,8 @@ from binpick.cell.sim.robot_xml import (
     robot_body_xml,
 )
 
+# Rays that should see what a camera sees of the scene, but not the robot: world + part visuals.
+RAY_GROUPS_WORLD_AND_PARTS = np.array([1, 0, 1, 0, 0, 0], dtype=np.uint8)
 PART_DENSITY_KG_M3 = 600.0
 PART_FRICTION = "0.8 0.01 0.001"
 PART_SOLREF = "0.004 1"

@@ -15,8 +15,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from binpick.cell.sim.scene_xml import RAY_GROUPS_WORLD_AND_PARTS
+
 RAY_BACKOFF_M = 0.005  # rays start this far behind the lip, inside the cup
-GROUPS_WORLD_AND_PART_VISUALS = np.array([1, 0, 1, 0, 0, 0], dtype=np.uint8)
 
 
 @dataclass(frozen=True)
@@ -45,7 +46,7 @@ def read_seal(
     dists, bodies = [], set()
     for a in angles:
         p = origin + lip_radius_m * (np.cos(a) * R[:, 0] + np.sin(a) * R[:, 1]) - RAY_BACKOFF_M * axis
-        d = mujoco.mj_ray(model, data, p, axis, GROUPS_WORLD_AND_PART_VISUALS, 1, -1, geom)
+        d = mujoco.mj_ray(model, data, p, axis, RAY_GROUPS_WORLD_AND_PARTS, 1, -1, geom)
         if d < 0 or geom[0] < 0:
             return SealReading(False, -1, float("inf"), float("inf"))
         dists.append(d - RAY_BACKOFF_M)
