@@ -43,3 +43,15 @@ class WorkspaceViolationError(CellError):
 
 class UnreachableError(CellError):
     """No collision-free joint configuration reaches the requested tool pose."""
+
+
+class ImageError(BinpickError):
+    """An input image is unreadable or unusable (wrong size, channels, empty mask…)."""
+
+
+class DatasetError(BinpickError):
+    """A dataset or photo folder is missing pieces or inconsistent."""
+
+
+class CalibrationError(BinpickError):
+    """A calibration is missing, failed, or does not fit the images."""
