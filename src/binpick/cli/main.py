@@ -9,6 +9,7 @@ import typer
 
 from binpick.cli.bench import bench_app
 from binpick.cli.demo import demo
+from binpick.cli.photos import photos
 from binpick.cli.sim import sim_app
 
 app = typer.Typer(
@@ -27,6 +28,7 @@ def _setup_logging() -> None:
 app.add_typer(sim_app, name="sim")
 app.add_typer(bench_app, name="bench")
 app.command("demo", help="The main job: pick a 12-part bin in the cell and print a summary.")(demo)
+app.command("photos", help="Shoot backgrounds, part photos and calibration views in the cell.")(photos)
 
 if __name__ == "__main__":
     app()

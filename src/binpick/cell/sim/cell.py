@@ -13,8 +13,9 @@ import mujoco
 import numpy as np
 
 from binpick.cell.interface import Frame
-from binpick.cell.sim import ground_truth, vacuum_hold
+from binpick.cell.sim import ground_truth
 from binpick.cell.sim.config import CAMERA_NAMES, SimCellConfig
+from binpick.cell.sim.board import place_board
 from binpick.cell.sim.faults import bump_velocities, corrupt_frame
 from binpick.cell.sim.ik import ArmIK
 from binpick.cell.sim.lens import add_sensor_noise
@@ -25,11 +26,12 @@ from binpick.cell.sim.parts import PartGeometry, load_part
 from binpick.cell.sim.render import CameraRig, camera_setup
 from binpick.cell.sim.scene_xml import scene_xml
 from binpick.cell.sim.spawn import layered_drop_poses, slots_per_layer
-from binpick.cell.sim.suction import read_seal
+from binpick.cell.sim.suction_cup import SuctionCup
 from binpick.cell.sim.workspace_layout import cell_workspace, in_box_xy
 from binpick.cell.truth import GraspCandidate, PartState, Visibility
 from binpick.cell.workspace import WorkspaceLimits
 from binpick.errors import UnknownNameError, WorkspaceViolationError
+from binpick.geometry.transforms import invert_T
 
 log = logging.getLogger(__name__)
 
@@ -79,12 +81,7 @@ class SimCell:
         self.status = {pid: "in_bin" for pid in self.index.part_ids}
         self.workspace_violations = 0
         self.refused_moves = 0
-        self._suction_on = False
-        self._suction_broken = False
-        self._sealed = False
-        self._held: int | None = None
-        self._slip_at_s: float | None = None
-        self._seal_blocked = False
+        self.cup = SuctionCup(self.model, self.data, self.index, self.config, self._rng_faults)
         self._outside = False
         self._sealed_releases = 0
         self._last_frames: dict[str, np.ndarray] = {}
@@ -176,21 +173,14 @@ class SimCell:
         return self.motion.measured_tool_pose()
 
     def set_suction(self, on: bool) -> None:
-        if on and not self._suction_on:
-            rate = self.config.faults.suction_failure_rate
-            self._suction_broken = rate > 0 and self._rng_faults.random() < rate
-        if not on and self._suction_on and self._held is not None:
+        if self.cup.set_pump(on):
             self._sealed_releases += 1
             n = self.config.faults.bump_every_picks
             if n and self._sealed_releases % n == 0:
                 self._bump()
-        self._suction_on = bool(on)
-        if not on:
-            self._seal_blocked = False
-        self._on_control_tick()
 
     def vacuum_sealed(self) -> bool:
-        return self._sealed
+        return self.cup.sealed
 
     def wait(self, seconds: float) -> None:
         self.motion.hold(lambda: False, seconds)
@@ -210,14 +200,14 @@ class SimCell:
 
     def grasp_candidates(self) -> tuple[GraspCandidate, ...]:
         geo = {pid: self.part_types[self.part_kind[pid]] for pid in self.index.part_ids}
-        live = [p for p in self._live_parts() if p != self._held]
+        live = [p for p in self._live_parts() if p != self.cup.held]
         # The footprint checked is the cup plus a few millimetres: a lip that only
         # just fits leaks as soon as the part shifts under it.
         footprint = self.tool.cup_radius_m + FOOTPRINT_MARGIN_M
         return ground_truth.grasp_candidates(self.model, self.data, self.index, geo, live, footprint)
 
     def held_part(self) -> int | None:
-        return self._held
+        return self.cup.held
 
     def part_surface_points(self, part_id: int) -> np.ndarray:
         T = ground_truth.part_pose(self.data, self.index, part_id)
@@ -246,6 +236,24 @@ class SimCell:
             "instances": self.rig.instances(self.data, camera),
         }
 
+    # ------------------------------------------------------------- staging
+    def show_board(self, T_world_board: np.ndarray | None) -> None:
+        """Place the calibration board (None: out of sight). Board frame: see ``board.py``."""
+        place_board(self.model, self.data, T_world_board)
+
+    def place_part(self, pid: int, xy_m: tuple[float, float], yaw_rad: float = 0.0) -> None:
+        """Lay a part with its z axis up at ``xy_m`` on the bin floor and let it settle (photo staging)."""
+        geo = self.part_types[self.part_kind[pid]]
+        z = self.config.bin.floor_thickness_m - float(geo.visual_vertices[:, 2].min()) + 0.002
+        c, s_ = np.cos(yaw_rad / 2), np.sin(yaw_rad / 2)
+        self._unpark(pid, np.array([xy_m[0], xy_m[1], z]), np.array([c, 0.0, 0.0, s_]))
+        self.motion.hold(self._settled, 1.5)
+
+    def T_tool_camera(self, camera: str) -> np.ndarray:
+        """Ground truth of an eye-in-hand camera's pose on the tool (what hand-eye calibration recovers)."""
+        mujoco.mj_forward(self.model, self.data)
+        return invert_T(self.motion.measured_tool_pose()) @ self.rig.T_world_camera(self.data, camera)
+
     def parts_in_bin(self) -> list[int]:
         return [p for p in self.index.part_ids if self.status[p] == "in_bin"]
 
@@ -264,14 +272,14 @@ class SimCell:
     def _on_control_tick(self) -> None:
         """Runs every control period: vacuum, part bookkeeping, limits."""
         d, idx = self.data, self.index
-        self._update_vacuum()
+        self.cup.update()
         tcp = d.site_xpos[idx.tcp_site]
         outside = not self._measured_limits.allowed(tcp[None])[0]
         if outside and not self._outside:  # count excursions, not control periods
             self.workspace_violations += 1
         self._outside = outside
         for pid in self._live_parts():
-            if pid == self._held or self._settling:
+            if pid == self.cup.held or self._settling:
                 continue
             p = d.qpos[idx.part_qpos[pid] : idx.part_qpos[pid] + 3]
             b = self.config.bin
@@ -280,50 +288,14 @@ class SimCell:
             elif p[2] < 0.05 and not self._in_bin(pid):
                 self._park(pid, "lost")
 
-    def _update_vacuum(self) -> None:
-        """The pressure switch and the hold.
-
-        With the pump on, a lip that sits flat on one part within the adhesion
-        gap gets the adhesion pull; once the gap has closed (< 1 mm) the vacuum
-        is made: the part is held (weld) and the switch reads sealed. The hold
-        ends when the pump stops, the part is torn off (weld force above the
-        cup's pull-off force) or an injected slip fault fires; a torn seal does
-        not re-form until the pump is switched off and on again.
-        """
-        d, idx = self.data, self.index
-        if self._held is not None:
-            eq = idx.part_grip_weld[self._held]
-            torn = vacuum_hold.weld_force_n(self.model, d, eq) > self.config.suction_hold_force_n
-            slipping = self._slip_at_s is not None and d.time >= self._slip_at_s
-            if self._suction_on and not torn and not slipping:
-                return
-            vacuum_hold.release(d, eq)
-            self._held, self._sealed, self._slip_at_s = None, False, None
-            self._seal_blocked = self._suction_on
-            d.ctrl[idx.suction_actuator] = 0.0
-            return
-        pump = self._suction_on and not self._suction_broken and not self._seal_blocked
-        reading = read_seal(self.model, d, idx.tcp_site, self.tool.cup_radius_m * 0.9, 0.005,
-                            self.config.seal_max_spread_m)
-        part = int(idx.body_part_id[reading.body_id]) if reading.body_id > 0 else 0
-        on_part = pump and reading.sealed and part > 0
-        d.ctrl[idx.suction_actuator] = 1.0 if on_part else 0.0
-        if on_part and reading.gap_m < 0.001:
-            vacuum_hold.engage(self.model, d, idx.part_grip_weld[part], idx.cup_body, idx.part_body[part],
-                               reading.gap_m)
-            d.ctrl[idx.suction_actuator] = 0.0  # the weld holds now; adhesion pulling on would fight it
-            self._held, self._sealed = part, True
-
     def schedule_slip(self, within_s: float) -> None:
         """Fault hook called at the start of every move: a held part may slip off during
         transport (a move that starts above the bin's rim, not the lift out of the pile)."""
-        rate = self.config.faults.slip_rate
         above_rim = self.data.site_xpos[self.index.tcp_site][2] > self.config.bin.wall_height_m + 0.05
-        if self._sealed and above_rim and rate > 0 and self._rng_faults.random() < rate:
-            self._slip_at_s = float(self.data.time + self._rng_faults.uniform(0.1, max(0.2, within_s)))
+        self.cup.maybe_slip(within_s, above_rim)
 
     def _bump(self) -> None:
-        live = [p for p in self._live_parts() if p != self._held]
+        live = [p for p in self._live_parts() if p != self.cup.held]
         v = bump_velocities(len(live), self._rng_faults)
         for k, pid in enumerate(live):
             self.data.qvel[self.index.part_dof[pid] : self.index.part_dof[pid] + 6] = v[k]

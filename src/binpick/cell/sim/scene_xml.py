@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
+from binpick.cell.sim.board import BoardSpec, board_xml
 from binpick.cell.sim.config import SimCellConfig
 from binpick.cell.sim.parts import PartGeometry
 from binpick.cell.sim.robot_xml import (
@@ -156,6 +157,7 @@ def scene_xml(
         for n in part_types
     )
     parts = "\n".join(_part_body(i, t, part_types[t], pos, q) for i, t, pos, q in instances)
+    board_asset, board_body = board_xml(BoardSpec())
     shadow = "true" if cfg.shadows else "false"
     return f"""
 <mujoco model="binpick_cell">
@@ -182,6 +184,7 @@ def scene_xml(
     <material name="tray" rgba="0.2 0.5 0.25 1"/>
     {materials}
     {assets}
+    {board_asset}
   </asset>
   <worldbody>
     <geom name="table" type="plane" size="2 2 0.05" material="table" contype="1" conaffinity="3" group="0"/>
@@ -198,6 +201,7 @@ def scene_xml(
     {_open_box("tray", b.tray_center_xy_m, b.tray_inner_size_m, b.tray_wall_height_m, 0.01, 0.01,
                "0.2 0.5 0.25 1", "tray")}
     {_interferents(cfg, rng)}
+    {board_body}
     {parts}
     {robot_body_xml(tool, wrist_fovy)}
   </worldbody>

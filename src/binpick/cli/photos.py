@@ -1,0 +1,38 @@
+"""``binpick photos``: the photos a user would shoot, taken in the simulated cell."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from binpick.cli.common import PartOpt, SeedOpt, SetOpt, console, ensure_offscreen_gl, friendly_errors, results
+
+
+@friendly_errors
+def photos(
+    out: Annotated[Path, typer.Option("--out", help="Output folder.")],
+    light: Annotated[
+        list[str] | None, typer.Option("--light", help="Light preset for backgrounds and parts; repeat for several.")
+    ] = None,
+    part: PartOpt = None,
+    board_views: Annotated[int, typer.Option("--board-views", help="Calibration views per camera group.")] = 16,
+    seed: SeedOpt = 0,
+    overrides: SetOpt = None,
+) -> None:
+    """Backgrounds of the empty bin, one photo of each part, checkerboard views, all from the cell's cameras."""
+    ensure_offscreen_gl()
+    from binpick.cell.sim.config import SimCellConfig
+    from binpick.cell.sim.photo_session import PhotoSessionConfig, shoot_photos
+    from binpick.config_override import apply_overrides
+
+    session = PhotoSessionConfig(lights=tuple(light or ("strong",)), parts=tuple(part or ("bracket",)),
+                                 board_views=board_views, seed=seed)
+    cell_cfg = apply_overrides(SimCellConfig(), list(overrides or []))
+    t0 = time.perf_counter()
+    with console.status("shooting…") as status:
+        manifest = shoot_photos(out, session, cell_cfg, progress=lambda m: status.update(f"shooting {m}…"))
+    counts = ", ".join(f"{len(v)} {k}" for k, v in manifest["files"].items())
+    results.print(f"photos: {counts} → {out} ({time.perf_counter() - t0:.0f} s)")
