@@ -25,7 +25,7 @@ def test_photo_session_writes_backgrounds_parts_and_board_views(tmp_path):
     for i in range(3):
         for cam in ("wrist_left", "wrist_right"):
             g = cv2.imread(str(tmp_path / f"calibration/wrist/view_{i:02d}_{cam}.png"), cv2.IMREAD_GRAYSCALE)
-            assert cv2.findChessboardCornersSB(g, (7, 7))[0]
+            assert cv2.findChessboardCornersSB(g, (9, 6))[0]
     truth = json.loads((tmp_path / "sim_truth.json").read_text())
     assert abs(truth["stereo_baseline_m"] - 0.15) < 1e-6
     assert m["plane_distance_m"]["overhead"] == 1.0

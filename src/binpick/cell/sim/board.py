@@ -20,8 +20,8 @@ PARKED_POS = (3.0, -3.0, -2.0)
 
 @dataclass(frozen=True)
 class BoardSpec:
-    cols: int = 7  # inner corners along the board's x axis
-    rows: int = 7
+    cols: int = 9  # inner corners along the board's x axis (9×6: not symmetric, so its pose is unambiguous)
+    rows: int = 6
     square_m: float = 0.025
     margin_m: float = 0.03  # white quiet zone round the squares
 
@@ -66,3 +66,12 @@ def place_board(model: mujoco.MjModel, data: mujoco.MjData, T_world_board: np.nd
 def board_pose(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     mocap = int(model.body_mocapid[model.body("board").id])
     return make_T(R_from_quat_wxyz(data.mocap_quat[mocap]), data.mocap_pos[mocap])
+
+
+def board_corners_world(model: mujoco.MjModel, data: mujoco.MjData, spec: BoardSpec) -> np.ndarray:
+    """(cols*rows, 3) inner corners of the board in the world, row by row along the board's x."""
+    T = board_pose(model, data)
+    xs = (np.arange(spec.cols) - (spec.cols - 1) / 2) * spec.square_m
+    ys = (np.arange(spec.rows) - (spec.rows - 1) / 2) * spec.square_m
+    local = np.array([[x, y, 0.0] for y in ys for x in xs])
+    return local @ T[:3, :3].T + T[:3, 3]

@@ -31,7 +31,7 @@ from binpick.cell.sim.workspace_layout import cell_workspace, in_box_xy
 from binpick.cell.truth import GraspCandidate, PartState, Visibility
 from binpick.cell.workspace import WorkspaceLimits
 from binpick.errors import UnknownNameError, WorkspaceViolationError
-from binpick.geometry.transforms import invert_T
+from binpick.geometry.transforms import invert_T, transform_points
 
 log = logging.getLogger(__name__)
 
@@ -240,6 +240,24 @@ class SimCell:
     def show_board(self, T_world_board: np.ndarray | None) -> None:
         """Place the calibration board (None: out of sight). Board frame: see ``board.py``."""
         place_board(self.model, self.data, T_world_board)
+
+    def board_unobstructed(self, camera: str) -> bool:
+        """Whether every inner corner of the shown board is in view and not hidden (by the robot,
+        a part…): the check a user makes by eye before keeping a calibration shot."""
+        from binpick.cell.sim.board import BoardSpec, board_corners_world
+        from binpick.geometry.camera import project_points
+
+        mujoco.mj_forward(self.model, self.data)
+        frame_T = self.rig.T_world_camera(self.data, camera)
+        corners = board_corners_world(self.model, self.data, BoardSpec())
+        uv = project_points(transform_points(invert_T(frame_T), corners), self.setups[camera].intrinsics)
+        ids = self.rig.geom_ids(self.data, camera)
+        h, w = ids.shape
+        if not np.all(np.isfinite(uv)) or uv.min() < 3 or uv[:, 0].max() > w - 4 or uv[:, 1].max() > h - 4:
+            return False
+        board_geom = self.model.geom("board_squares").id
+        px = np.round(uv).astype(int)
+        return bool(np.all(ids[px[:, 1], px[:, 0]] == board_geom))
 
     def place_part(self, pid: int, xy_m: tuple[float, float], yaw_rad: float = 0.0) -> None:
         """Lay a part with its z axis up at ``xy_m`` on the bin floor and let it settle (photo staging)."""

@@ -108,7 +108,7 @@ def _shoot_overhead_board(cell: SimCell, out_dir: Path, cfg: PhotoSessionConfig)
                       rng.uniform(0.05, 0.45)])
         cell.show_board(make_T(R, p))
         rgb = cell.capture("overhead").rgb
-        if board_visible(rgb, cell_board()):  # a user keeps the shots where the whole board shows
+        if cell.board_unobstructed("overhead") and board_visible(rgb, cell_board()):  # shots a user keeps
             written.append(_save(out_dir / "calibration" / "overhead" / f"view_{len(written):02d}.png", rgb))
     cell.show_board(None)
     return written
@@ -123,7 +123,7 @@ def _shoot_wrist_board(cell: SimCell, out_dir: Path, cfg: PhotoSessionConfig) ->
     folder = out_dir / "calibration" / "wrist"
     written, poses = [], []
     cell.home()
-    for _ in range(4 * cfg.board_views):
+    for _ in range(10 * cfg.board_views):
         if len(poses) >= cfg.board_views:
             break
         height = rng.uniform(0.22, 0.42)
@@ -132,13 +132,15 @@ def _shoot_wrist_board(cell: SimCell, out_dir: Path, cfg: PhotoSessionConfig) ->
         R = tilt @ R_TOOL_DOWN @ yaw
         # Look past the suction rod, which hides the middle of both stereo images:
         # aim beside the board so that it lies off the tool's y = 0 line.
-        side = R[:, 1] * rng.choice([-1.0, 1.0]) * rng.uniform(0.06, 0.09)
+        side = R[:, 1] * rng.choice([-1.0, 1.0]) * rng.uniform(0.06, 0.14)
         target = np.r_[board_xy, b.floor_thickness_m] + side
         p = target - R[:, 2] * height  # look at the aim point from `height` along the tool axis
         T = cell.reachable_tool_pose(make_T(R, p), yaw_search=False)
         if T is None:
             continue
         cell.move_tool(T, 0.6)
+        if not all(cell.board_unobstructed(c) for c in ("wrist_left", "wrist_right")):
+            continue  # the suction rod hides part of the board: a user would not keep this shot
         images = {cam: cell.capture(cam).rgb for cam in WRIST_CAMERAS}
         if not all(board_visible(images[c], cell_board()) for c in ("wrist_left", "wrist_right")):
             continue

@@ -87,6 +87,19 @@ class CameraRig:
             r.disable_depth_rendering()
         return apply_lens(setup.lens, depth, nearest=True)
 
+    def geom_ids(self, data: mujoco.MjData, camera: str) -> np.ndarray:
+        """(H,W) int32 id of the geom seen at each pixel, −1 for none."""
+        setup = self.setups[camera]
+        r = self._renderer(setup)
+        r.enable_segmentation_rendering()
+        try:
+            r.update_scene(data, camera=camera, scene_option=self.option)
+            seg = r.render()
+        finally:
+            r.disable_segmentation_rendering()
+        ids = np.where(seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM), seg[..., 0], -1).astype(np.int32)
+        return apply_lens(setup.lens, ids, nearest=True)
+
     def instances(self, data: mujoco.MjData, camera: str, hide_robot: bool = False) -> np.ndarray:
         """(H,W) uint16 part id per pixel, 0 for background (and the robot)."""
         setup = self.setups[camera]
