@@ -86,8 +86,8 @@ def find_board_corners(image: np.ndarray, board_cols_rows: tuple[int, int]) -> n
 
     OpenCV may return a board's corners starting from either end. When one
     count is odd and the other even, the board's two far corner squares have
-    different colours, and the order is made canonical: corner 0 is the one
-    next to a black corner square. Then the pose is the same in every view
+    different colours, and the order is made canonical: the first inner
+    square is the darker end. Then the pose is the same in every view
     and in both cameras of a stereo pair.
 
     Args:
@@ -117,21 +117,25 @@ def find_board_corners(image: np.ndarray, board_cols_rows: tuple[int, int]) -> n
 
 
 def _canonical_order(gray: np.ndarray, corners: np.ndarray, cols: int, rows: int) -> np.ndarray:
-    """Reverse the corner order when corner 0 is not next to a black corner square."""
+    """Reverse the corner order when the first inner square is lighter than the last one.
+
+    The first inner square (between corners 0, 1, cols and cols+1) and the last
+    one have different colours exactly when cols + rows is odd; inner squares
+    are in view whenever the corners are, unlike the board's outer squares.
+    """
     if (cols + rows) % 2 == 0:
         return corners  # both odd or both even: the board is symmetric, nothing tells the ends apart
     grid = corners.reshape(rows, cols, 2)
-    first = _corner_square_intensity(gray, grid[0, 0], grid[1, 1])
-    last = _corner_square_intensity(gray, grid[-1, -1], grid[-2, -2])
+    first = _square_intensity(gray, grid[:2, :2].reshape(-1, 2))
+    last = _square_intensity(gray, grid[-2:, -2:].reshape(-1, 2))
     if first is None or last is None or first <= last:
         return corners
     return corners[::-1].copy()
 
 
-def _corner_square_intensity(gray: np.ndarray, corner: np.ndarray, inner_diagonal: np.ndarray) -> float | None:
-    """Mean grey level in the board's outer corner square, just beyond ``corner``."""
-    p = corner + 0.5 * (corner - inner_diagonal)
-    u, v = int(round(p[0])), int(round(p[1]))
+def _square_intensity(gray: np.ndarray, square_corners: np.ndarray) -> float | None:
+    """Mean grey level at the centre of the square spanned by 4 corners (4,2)."""
+    u, v = np.round(square_corners.mean(axis=0)).astype(int)
     h, w = gray.shape
     if not (1 <= u < w - 1 and 1 <= v < h - 1):
         return None

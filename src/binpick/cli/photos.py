@@ -18,7 +18,7 @@ def photos(
         list[str] | None, typer.Option("--light", help="Light preset for backgrounds and parts; repeat for several.")
     ] = None,
     part: PartOpt = None,
-    board_views: Annotated[int, typer.Option("--board-views", help="Calibration views per camera group.")] = 16,
+    board_views: Annotated[int, typer.Option("--board-views", help="Calibration views per camera group.")] = 24,
     seed: SeedOpt = 0,
     overrides: SetOpt = None,
 ) -> None:

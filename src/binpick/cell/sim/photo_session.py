@@ -27,7 +27,7 @@ from binpick.atomic_io import write_json_atomic, write_png_atomic
 from binpick.cell.sim.board import BoardSpec
 from binpick.cell.sim.cell import SimCell
 from binpick.cell.sim.config import LIGHT_PRESETS, SimCellConfig
-from binpick.errors import UnknownNameError
+from binpick.errors import CellError, UnknownNameError
 from binpick.geometry.transforms import R_TOOL_DOWN, make_T, rotation_about_axis
 
 WRIST_CAMERAS = ("wrist_left", "wrist_right", "wrist_center")
@@ -39,7 +39,7 @@ BACKGROUND_CAMERAS = ("overhead", "wrist_left", "wrist_right")
 class PhotoSessionConfig:
     lights: tuple[str, ...] = ("strong",)
     parts: tuple[str, ...] = ("bracket",)
-    board_views: int = 16
+    board_views: int = 24
     wrist_height_m: float = 0.30  # tool above the grasp height for wrist photos (seed 000 §4.3.1)
     seed: int = 0
 
@@ -126,9 +126,11 @@ def _shoot_wrist_board(cell: SimCell, out_dir: Path, cfg: PhotoSessionConfig) ->
     for _ in range(10 * cfg.board_views):
         if len(poses) >= cfg.board_views:
             break
+        # Hand-eye calibration needs rotations about different axes: tilt up to 40°
+        # in any direction and turn the tool about its axis by up to ±70°.
         height = rng.uniform(0.22, 0.42)
-        tilt = rotation_about_axis(np.r_[rng.normal(size=2), 0.0], rng.uniform(0.1, 0.45))
-        yaw = rotation_about_axis(np.array([0.0, 0.0, 1.0]), rng.uniform(-0.6, 0.6))
+        tilt = rotation_about_axis(np.r_[rng.normal(size=2), 0.0], rng.uniform(0.15, 0.7))
+        yaw = rotation_about_axis(np.array([0.0, 0.0, 1.0]), rng.uniform(-1.2, 1.2))
         R = tilt @ R_TOOL_DOWN @ yaw
         # Look past the suction rod, which hides the middle of both stereo images:
         # aim beside the board so that it lies off the tool's y = 0 line.
@@ -138,7 +140,11 @@ def _shoot_wrist_board(cell: SimCell, out_dir: Path, cfg: PhotoSessionConfig) ->
         T = cell.reachable_tool_pose(make_T(R, p), yaw_search=False)
         if T is None:
             continue
-        cell.move_tool(T, 0.6)
+        try:
+            cell.move_tool(T, 0.6)
+        except CellError:  # no joint path from the last view: start the next one from home
+            cell.home()
+            continue
         if not all(cell.board_unobstructed(c) for c in ("wrist_left", "wrist_right")):
             continue  # the suction rod hides part of the board: a user would not keep this shot
         images = {cam: cell.capture(cam).rgb for cam in WRIST_CAMERAS}
