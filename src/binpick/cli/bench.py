@@ -34,3 +34,19 @@ def sim(
         results.print(f"render {cam}: rgb {v['rgb_ms']:.1f} ms, depth {v['depth_ms']:.1f} ms, "
                       f"segmentation {v['segmentation_ms']:.1f} ms")
     results.print(f"IK: {result['ik']['ms_per_solve']:.2f} ms per solve → {json_out}")
+
+
+@bench_app.command("synth")
+@friendly_errors
+def synth(
+    json_out: Annotated[Path, typer.Option("--json", help="Where to write the results.")],
+) -> None:
+    """Synthesis images/s: series 1 (256×256) and series 2, all cores and one process."""
+    from binpick.atomic_io import write_json_atomic
+    from binpick.synth import bench_synthesis
+
+    with console.status("benchmarking synthesis…"):
+        result = bench_synthesis()
+    write_json_atomic(json_out, result)
+    results.print(f"series 1: {result['series1_img_per_s']:.0f} img/s (1 process {result['series1_img_per_s_1proc']:.0f}); "
+                  f"series 2: {result['series2_img_per_s']:.0f} img/s → {json_out}")

@@ -8,9 +8,11 @@ import sys
 import typer
 
 from binpick.cli.bench import bench_app
+from binpick.cli.calibrate import calibrate_app
 from binpick.cli.demo import demo
 from binpick.cli.photos import photos
 from binpick.cli.sim import sim_app
+from binpick.cli.synth import export_app, synth
 
 app = typer.Typer(
     help="binpick: vision-guided robotic bin picking with an embedded MuJoCo cell.",
@@ -27,6 +29,9 @@ def _setup_logging() -> None:
 
 app.add_typer(sim_app, name="sim")
 app.add_typer(bench_app, name="bench")
+app.add_typer(calibrate_app, name="calibrate")
+app.add_typer(export_app, name="export")
+app.command("synth", help="Synthesise a training dataset from a photo folder.")(synth)
 app.command("demo", help="The main job: pick a 12-part bin in the cell and print a summary.")(demo)
 app.command("photos", help="Shoot backgrounds, part photos and calibration views in the cell.")(photos)
 

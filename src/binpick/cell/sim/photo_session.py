@@ -104,7 +104,7 @@ def _shoot_overhead_board(cell: SimCell, out_dir: Path, cfg: PhotoSessionConfig)
         tilt_axis = np.r_[rng.normal(size=2), 0.0]
         R = rotation_about_axis(tilt_axis, rng.uniform(0.15, 0.8)) @ rotation_about_axis(
             np.array([0.0, 0.0, 1.0]), rng.uniform(-np.pi, np.pi))
-        p = np.array([b.center_xy_m[0] + rng.uniform(-0.16, 0.16), b.center_xy_m[1] + rng.uniform(-0.11, 0.11),
+        p = np.array([b.center_xy_m[0] + rng.uniform(-0.24, 0.24), b.center_xy_m[1] + rng.uniform(-0.17, 0.17),
                       rng.uniform(0.05, 0.45)])
         cell.show_board(make_T(R, p))
         rgb = cell.capture("overhead").rgb

@@ -1,0 +1,61 @@
+"""``binpick synth`` and ``binpick export coco``: training data from a few photos."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from binpick.cli.common import SeedOpt, friendly_errors, results
+from binpick.errors import CalibrationError
+
+export_app = typer.Typer(help="Export datasets for other tools.", no_args_is_help=True)
+
+
+@friendly_errors
+def synth(
+    photos: Annotated[Path, typer.Option("--photos", help="Photo folder (from `binpick photos` or your camera).")],
+    out: Annotated[Path, typer.Option("--out", help="Dataset folder (an interrupted run resumes).")],
+    level: Annotated[int, typer.Option("--level", help="1: overhead coordinate series; 2: wrist mask series.")] = 1,
+    calibration: Annotated[
+        Path | None, typer.Option("--calibration", help="Camera YAML from `binpick calibrate camera` (k1, k2 → μ).")
+    ] = None,
+    no_distortion: Annotated[bool, typer.Option("--no-distortion", help="μ = 1: synthesise without a calibration.")]
+    = False,
+    seed: SeedOpt = 0,
+    workers: Annotated[int, typer.Option("--workers", help="Processes (output does not depend on it).")] = 0,
+) -> None:
+    """Cut-and-paste synthesis (seed 000 eq 1–12): series 1 (256×256, (m, n) labels) or series 2 (masks)."""
+    from binpick.calibration import load_intrinsics
+    from binpick.synth import series1_config, series2_config, synthesize
+    from binpick.synth.photo_folder import load_photo_folder
+
+    if calibration is None and not no_distortion:
+        raise CalibrationError("no calibration given: pass --calibration cam.yaml (from `binpick calibrate camera`) "
+                               "or --no-distortion to synthesise with μ = 1")
+    camera = load_intrinsics(calibration) if calibration is not None else None
+    inputs = load_photo_folder(photos, level, camera)
+    config = (series1_config if level == 1 else series2_config)(seed=seed)
+    report = synthesize(out, inputs.backgrounds, inputs.parts, view_size_m=inputs.view_size_m, camera=camera,
+                        no_distortion=camera is None, config=config, class_names=inputs.class_names,
+                        workers=workers or os.cpu_count() or 1, progress=True,
+                        mp_context="spawn")  # fork after OpenCV (ROI extraction) ran can deadlock its pool
+    results.print(f"level {level}: {report.n_samples} samples ({report.n_rendered} rendered, {report.n_reused} "
+                  f"resumed) from {len(inputs.backgrounds)} backgrounds and {len(inputs.parts)} parts "
+                  f"in {report.seconds:.1f} s → {out}")
+
+
+@export_app.command("coco")
+@friendly_errors
+def coco(
+    dataset: Annotated[Path, typer.Argument(help="Dataset folder written by `binpick synth`.")],
+    out: Annotated[Path | None, typer.Option("--out", help="COCO JSON (default DATASET/coco.json).")] = None,
+) -> None:
+    """COCO instance JSON with RLE masks (pycocotools) for use with other tools."""
+    from binpick.synth import export_coco
+
+    out = out or dataset / "coco.json"
+    d = export_coco(dataset, out)
+    results.print(f"{d['images']} images, {d['annotations']} instances, {d['categories']} classes → {out}")

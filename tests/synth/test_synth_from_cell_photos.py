@@ -1,0 +1,77 @@
+"""From the cell's own photos: ROI masks match the cell's truth, labels match where the part is."""
+
+import json
+
+import numpy as np
+import pytest
+
+from binpick.cell.sim.cell import SimCell
+from binpick.cell.sim.config import SimCellConfig
+from binpick.cell.sim.photo_session import PhotoSessionConfig, shoot_photos
+from binpick.synth import series1_config, series2_config, synthesize
+from binpick.synth.photo_folder import load_photo_folder
+from binpick.synth.roi import segment_part
+
+
+@pytest.mark.parametrize("part", ["cube", "bracket", "hinge_plate"])
+def test_roi_mask_matches_the_cells_instance_mask(part):
+    empty = SimCell(SimCellConfig(parts=(part,), n_parts=0, seed=1))
+    background = empty.capture("overhead").rgb
+    cell = SimCell(SimCellConfig(parts=(part,), n_parts=1, seed=1))
+    cell.place_part(1, cell.config.bin.center_xy_m)
+    photo = cell.capture("overhead").rgb
+    truth = cell.render_truth("overhead")["instances"] == 1
+    mask = segment_part(photo, background)
+    iou = (mask & truth).sum() / (mask | truth).sum()
+    assert iou >= 0.9, f"{part}: IoU {iou:.3f}"
+
+
+@pytest.fixture(scope="module")
+def photos(tmp_path_factory):
+    out = tmp_path_factory.mktemp("photos")
+    shoot_photos(out, PhotoSessionConfig(lights=("strong",), parts=("cube", "octagonal_prism"), board_views=3))
+    return out
+
+
+def test_series1_labels_are_where_the_part_is(photos, tmp_path):
+    inputs = load_photo_folder(photos, 1, None)
+    assert [p.name for p in inputs.parts] == ["cube", "octagonal_prism"]
+    cfg = series1_config(max_samples=40, write_masks=True, seed=3)
+    synthesize(tmp_path / "ds", inputs.backgrounds, inputs.parts, view_size_m=inputs.view_size_m,
+               no_distortion=True, config=cfg)
+    import cv2
+
+    checked = 0
+    for line in (tmp_path / "ds" / "labels.jsonl").read_text().splitlines():
+        rec = json.loads(line)
+        mask = cv2.imread(str(tmp_path / "ds" / rec["file"].replace("images", "masks")), cv2.IMREAD_UNCHANGED) > 0
+        ys, xs = np.nonzero(mask)
+        if len(xs) < 30 or xs.min() == 0 or ys.min() == 0 or xs.max() == 255 or ys.max() == 255:
+            continue  # cut by the image edge: its centroid is not the paste point
+        m, n = rec["label_mn"]
+        assert abs((xs.mean() + 0.5) / 256 - m) < 3 / 256 and abs((ys.mean() + 0.5) / 256 - n) < 3 / 256
+        checked += 1
+    assert checked >= 10
+
+
+def test_series2_masks_cover_the_pasted_part(photos, tmp_path):
+    inputs = load_photo_folder(photos, 2, None)
+    cfg = series2_config(max_samples=10, seed=1)
+    synthesize(tmp_path / "ds2", inputs.backgrounds, inputs.parts, view_size_m=inputs.view_size_m,
+               no_distortion=True, config=cfg)
+    import cv2
+
+    for line in (tmp_path / "ds2" / "labels.jsonl").read_text().splitlines():
+        rec = json.loads(line)
+        mask = cv2.imread(str(tmp_path / "ds2" / rec["mask"]), cv2.IMREAD_UNCHANGED)
+        assert set(np.unique(mask)) <= {0, 1, 2}
+        assert (mask > 0).sum() == sum(p["visible_px"] for p in rec["parts"])
+
+
+def test_synth_without_calibration_needs_the_explicit_flag(photos, tmp_path):
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "binpick.cli.main", "synth", "--photos", str(photos), "--out",
+                        str(tmp_path / "x")], capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0 and "--no-distortion" in r.stderr and len(r.stderr.strip().splitlines()) == 1
