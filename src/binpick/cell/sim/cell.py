@@ -36,6 +36,7 @@ from binpick.geometry.transforms import invert_T, transform_points
 log = logging.getLogger(__name__)
 
 FOOTPRINT_MARGIN_M = 0.002
+CORNER_CLEARANCE_PX = 6
 
 
 class SimCell:
@@ -257,7 +258,13 @@ class SimCell:
             return False
         board_geom = self.model.geom("board_squares").id
         px = np.round(uv).astype(int)
-        return bool(np.all(ids[px[:, 1], px[:, 0]] == board_geom))
+        r = CORNER_CLEARANCE_PX  # the detector's refinement window must see nothing but the board
+        if px.min() < r or px[:, 0].max() >= w - r or px[:, 1].max() >= h - r:
+            return False
+        offsets = np.arange(-r, r + 1)
+        rows = px[:, 1, None, None] + offsets[None, :, None]
+        cols = px[:, 0, None, None] + offsets[None, None, :]
+        return bool(np.all(ids[rows, cols] == board_geom))
 
     def place_part(self, pid: int, xy_m: tuple[float, float], yaw_rad: float = 0.0) -> None:
         """Lay a part with its z axis up at ``xy_m`` on the bin floor and let it settle (photo staging)."""

@@ -129,7 +129,7 @@ def _shoot_wrist_board(cell: SimCell, out_dir: Path, cfg: PhotoSessionConfig) ->
         # Hand-eye calibration needs rotations about different axes: tilt up to 40°
         # in any direction and turn the tool about its axis by up to ±70°.
         height = rng.uniform(0.22, 0.42)
-        tilt = rotation_about_axis(np.r_[rng.normal(size=2), 0.0], rng.uniform(0.15, 0.7))
+        tilt = rotation_about_axis(np.r_[rng.normal(size=2), 0.0], rng.uniform(0.2, 0.85))
         yaw = rotation_about_axis(np.array([0.0, 0.0, 1.0]), rng.uniform(-1.2, 1.2))
         R = tilt @ R_TOOL_DOWN @ yaw
         # Look past the suction rod, which hides the middle of both stereo images:
