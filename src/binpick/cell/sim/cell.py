@@ -15,7 +15,7 @@ import numpy as np
 from binpick.cell.interface import Frame
 from binpick.cell.sim import ground_truth
 from binpick.cell.sim.config import CAMERA_NAMES, SimCellConfig
-from binpick.cell.sim.board import place_board
+from binpick.cell.sim.board import BoardSpec, board_corners_world, place_board
 from binpick.cell.sim.faults import bump_velocities, corrupt_frame
 from binpick.cell.sim.ik import ArmIK
 from binpick.cell.sim.lens import add_sensor_noise
@@ -31,6 +31,7 @@ from binpick.cell.sim.workspace_layout import cell_workspace, in_box_xy
 from binpick.cell.truth import GraspCandidate, PartState, Visibility
 from binpick.cell.workspace import WorkspaceLimits
 from binpick.errors import UnknownNameError, WorkspaceViolationError
+from binpick.geometry.camera import project_points
 from binpick.geometry.transforms import invert_T, transform_points
 
 log = logging.getLogger(__name__)
@@ -245,9 +246,6 @@ class SimCell:
     def board_unobstructed(self, camera: str) -> bool:
         """Whether every inner corner of the shown board is in view and not hidden (by the robot,
         a part…): the check a user makes by eye before keeping a calibration shot."""
-        from binpick.cell.sim.board import BoardSpec, board_corners_world
-        from binpick.geometry.camera import project_points
-
         mujoco.mj_forward(self.model, self.data)
         frame_T = self.rig.T_world_camera(self.data, camera)
         corners = board_corners_world(self.model, self.data, BoardSpec())
