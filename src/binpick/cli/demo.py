@@ -22,7 +22,7 @@ def demo(
     """Build the cell, drop a bin of mixed parts, pick them all with the oracle, print a summary."""
     ensure_offscreen_gl()
     from binpick.cell.sim.config import SimCellConfig
-    from binpick.cli.common import sim_cell_factory
+    from binpick.cli.common import oracle_config, sim_cell_factory
     from binpick.control.pick_run import run_oracle_episodes
 
     out = out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
@@ -31,7 +31,8 @@ def demo(
     results.print(f"cell: UR5e-like arm, suction cup, 4 cameras; {parts} parts ({', '.join(cfg.parts)}), "
                   f"light '{cfg.light}', seed {seed}")
     t0 = time.perf_counter()
-    result = run_oracle_episodes(sim_cell_factory(cfg), [seed], out / "pick.json", cfg.n_parts, cfg.to_dict())
+    result = run_oracle_episodes(sim_cell_factory(cfg), [seed], out / "pick.json", cfg.n_parts, cfg.to_dict(),
+                                 oracle_config(cfg))
     table = Table(title="oracle picking (ground-truth poses)")
     table.add_column("#", justify="right")
     table.add_column("part")

@@ -46,12 +46,12 @@ def pick(
     if policy not in POLICIES:
         raise UnknownNameError("policy", policy, POLICIES)
     ensure_offscreen_gl()
-    from binpick.cli.common import sim_cell_factory
+    from binpick.cli.common import oracle_config, sim_cell_factory
     from binpick.control.pick_run import run_oracle_episodes
 
     cfg = cell_config(parts, part, light, seed, contamination, overrides)
     result = run_oracle_episodes(sim_cell_factory(cfg), list(range(seed, seed + episodes)), json_out,
-                                 cfg.n_parts, cfg.to_dict())
+                                 cfg.n_parts, cfg.to_dict(), oracle_config(cfg))
     s = result["summary"]
     results.print(
         f"[bold]{policy}[/]: picked {s['picked']}/{s['attempts']} attempts "

@@ -41,7 +41,9 @@ def select_oracle_grasp(cell: Cell, truth: GroundTruthSource, cfg: OracleConfig,
     """
     max_tilt = math.radians(cfg.max_tilt_deg)
     cands = [c for c in truth.grasp_candidates() if c.clear and c.tilt_rad <= max_tilt and c.part_id not in skip]
-    covered = truth.covered_fractions()
+    if not cands:
+        return None
+    covered = truth.covered_fractions()  # renders every part: only when there is something to rank
     cands.sort(key=lambda c: (round(covered.get(c.part_id, 0.0), 2), -c.point_world[2]))
     for c in cands[: cfg.max_candidates_planned]:
         plan = plan_suction_pick(cell, c.point_world, c.normal_world, cfg.pick)
