@@ -29,8 +29,20 @@ def test_roi_mask_matches_the_cells_instance_mask(part):
 @pytest.fixture(scope="module")
 def photos(tmp_path_factory):
     out = tmp_path_factory.mktemp("photos")
-    shoot_photos(out, PhotoSessionConfig(lights=("strong",), parts=("cube", "octagonal_prism"), board_views=3))
+    shoot_photos(out, PhotoSessionConfig(lights=("strong",), parts=("cube", "octagonal_prism"), board_views=3,
+                                         backgrounds=1, interferent_parts=0, clutter=0, part_poses=1))
     return out
+
+
+def test_more_part_poses_are_more_cutouts_of_the_same_class(tmp_path):
+    shoot_photos(tmp_path, PhotoSessionConfig(lights=("strong",), parts=("cuboid",), board_views=3, backgrounds=1,
+                                              interferent_parts=0, clutter=0, part_poses=2))
+    inputs = load_photo_folder(tmp_path, 1, None)
+    assert [p.name for p in inputs.parts] == ["cuboid", "cuboid/pose1"]
+    assert {p.class_id for p in inputs.parts} == {1}
+    # the dropped cuboid shows another face or angle: its cut-out differs from the flat one
+    assert inputs.parts[0].image.shape != inputs.parts[1].image.shape or \
+        not np.array_equal(inputs.parts[0].image, inputs.parts[1].image)
 
 
 def test_series1_labels_are_where_the_part_is(photos, tmp_path):

@@ -19,9 +19,9 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-__all__ = ["board_object_points", "find_board_corners", "check_board"]
+__all__ = ["board_object_points", "check_board", "find_board_corners"]
 
-_SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 0.001)
+_SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 100, 1e-4)
 _CLASSIC_FLAGS = cv2.CALIB_CB_ADAPTIVE_THRESH + cv2.CALIB_CB_NORMALIZE_IMAGE
 
 
@@ -65,24 +65,64 @@ def _to_gray(image: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(img)
 
 
+#: Largest cornerSubPix half window (px): an 11×11 window, as in OpenCV's tutorial.
+MAX_SUBPIX_HALF_WINDOW = 5
+#: A refined corner that lands farther than this fraction of the window's half
+#: size from the detector's estimate has been pulled off by something else in
+#: its window (an occluder, the board's edge): the estimate is kept for it.
+#: (On blurred real photos SB's estimate and the refined corner differ by up to
+#: ≈2.5 px; an occluder in the window moves the corner by 5 px and more.)
+MAX_SUBPIX_SHIFT_FRACTION = 0.5
+
+
 def _subpix_half_window(corners: np.ndarray, cols: int, rows: int) -> int:
-    """Half size of the cornerSubPix window: 11 px, shrunk so no neighbouring corner falls inside."""
+    """Half size of the cornerSubPix window.
+
+    At most :data:`MAX_SUBPIX_HALF_WINDOW`, and 1 px short of half the closest
+    corner spacing, so that the window holds only the two edges crossing at
+    its corner (the next edges, blur included, stay outside it).
+    """
     grid = corners.reshape(rows, cols, 2)
     spacing = min(
         float(np.linalg.norm(np.diff(grid, axis=0), axis=2).min()),
         float(np.linalg.norm(np.diff(grid, axis=1), axis=2).min()),
     )
-    return int(np.clip(np.floor(0.5 * spacing), 2, 11))
+    return int(np.clip(np.floor(0.5 * spacing) - 1, 2, MAX_SUBPIX_HALF_WINDOW))
+
+
+def _refine(gray: np.ndarray, corners: np.ndarray, cols: int, rows: int) -> np.ndarray:
+    """``cv2.cornerSubPix`` refinement of ``(N, 2)`` corners, guarded by :data:`MAX_SUBPIX_SHIFT_FRACTION`."""
+    w = _subpix_half_window(corners, cols, rows)
+    start = corners.astype(np.float32).reshape(-1, 1, 2)
+    refined = cv2.cornerSubPix(gray, start.copy(), (w, w), (-1, -1), _SUBPIX_CRITERIA).reshape(-1, 2)
+    refined = refined.astype(np.float64)
+    off = np.linalg.norm(refined - corners, axis=1) > max(1.0, MAX_SUBPIX_SHIFT_FRACTION * w)
+    refined[off] = corners[off]
+    return refined
 
 
 def find_board_corners(image: np.ndarray, board_cols_rows: tuple[int, int]) -> np.ndarray | None:
     """Sub-pixel inner corners of a checkerboard, or None when it is not found.
 
-    Tries ``cv2.findChessboardCornersSB`` with ``CALIB_CB_ACCURACY`` first (its
-    corners are the most accurate: ≈0.1 px rms on the cell's renders against
-    ≈0.3–0.5 px for the classic detector), then ``cv2.findChessboardCorners``
-    refined by ``cv2.cornerSubPix`` (window up to 23×23 px, smaller when the
-    corners are closer than 24 px so that no neighbour is inside it).
+    Finds the board with ``cv2.findChessboardCornersSB`` (``CALIB_CB_ACCURACY``),
+    else with the classic ``cv2.findChessboardCorners``, and refines every
+    corner with ``cv2.cornerSubPix`` (gradient orthogonality; window up to
+    11×11 px, smaller when the corners are closer than 12 px, so that only the
+    corner's own two edges are inside it).
+
+    Why SB's own sub-pixel corners are not kept: their error depends on the
+    sub-pixel phase at which the image was resampled. Shifting an image by
+    0.1–0.25 px with bilinear interpolation moves SB's corners by ≈0.08 px
+    *against* the shift (the [1−φ, φ] interpolation kernel is asymmetric and
+    SB's model fit does not follow its centroid); the gradient-based cornerSubPix
+    follows the shift to ≈0.03 px. A resampled image whose phase varies
+    smoothly — a lens-distortion warp (the cell's renders), a digital zoom or
+    rectification — thus gets corners pulled coherently inwards by ≈0.1 px,
+    which calibrateCamera absorbs as a 0.2–0.6 % focal length error and a k1
+    off by 0.02+ (see tests/calibration/test_calibration_cell_truth.py).
+    A refined corner farther than :data:`MAX_SUBPIX_SHIFT_FRACTION` of the
+    window's half size from the detector's estimate (its window saw an
+    occluder) keeps the estimate.
 
     OpenCV may return a board's corners starting from either end. When one
     count is odd and the other even, the board's two far corner squares have
@@ -107,12 +147,10 @@ def find_board_corners(image: np.ndarray, board_cols_rows: tuple[int, int]) -> n
     else:
         found, classic = cv2.findChessboardCorners(gray, (cols, rows), None, _CLASSIC_FLAGS)
         if found and classic is not None and len(classic) == cols * rows:
-            classic = classic.reshape(-1, 1, 2).astype(np.float32)
-            w = _subpix_half_window(classic.reshape(-1, 2), cols, rows)
-            corners = cv2.cornerSubPix(gray, classic, (w, w), (-1, -1), _SUBPIX_CRITERIA).reshape(-1, 2)
-            corners = corners.astype(np.float64)
+            corners = classic.reshape(-1, 2).astype(np.float64)
     if corners is None:
         return None
+    corners = _refine(gray, corners, cols, rows)
     return _canonical_order(gray, corners, cols, rows)
 
 

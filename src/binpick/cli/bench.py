@@ -50,3 +50,53 @@ def synth(
     write_json_atomic(json_out, result)
     results.print(f"series 1: {result['series1_img_per_s']:.0f} img/s (1 process {result['series1_img_per_s_1proc']:.0f}); "
                   f"series 2: {result['series2_img_per_s']:.0f} img/s → {json_out}")
+
+
+@bench_app.command("models")
+@friendly_errors
+def models(
+    json_out: Annotated[Path, typer.Option("--json", help="Where to write the results.")],
+    repeats: Annotated[int, typer.Option(help="Timed runs per model and thread count (median reported).")] = 300,
+) -> None:
+    """Batch-1 ONNX Runtime latency of every registered network at its working input size, 1 and 2 threads."""
+    from binpick.atomic_io import write_json_atomic
+    from binpick.bench.models_bench import bench_models
+
+    if repeats < 1:
+        raise typer.BadParameter("repeats must be >= 1")
+    with console.status("benchmarking models…") as status:
+        result = bench_models(repeats=repeats, progress=lambda m: status.update(f"benchmarking {m}…"))
+    write_json_atomic(json_out, result)
+    for name, v in result.items():
+        if not name.startswith("_"):
+            shape = "×".join(str(s) for s in v["input_shape"])
+            results.print(f"{name} ({v['params']:,} params, {shape}): {v['ms_1thread']:.2f} ms (1 thread), "
+                          f"{v['ms_2threads']:.2f} ms (2 threads)")
+    results.print(f"→ {json_out}")
+
+
+@bench_app.command("two-level")
+@friendly_errors
+def two_level(
+    json_out: Annotated[Path, typer.Option("--json", help="Where to write the results.")],
+    quick: Annotated[bool, typer.Option("--quick", help="Fewer trials (finishes within 15 minutes).")] = False,
+    part: Annotated[str, typer.Option("--part", help="Part type: a built-in name or an STL/OBJ path.")] = "cuboid",
+    overrides: Annotated[list[str] | None, typer.Option(
+        "--set", help="Override a bench config field, e.g. --set table1_trials=10.")] = None,
+) -> None:
+    """Seed 000 in the cell: Table 1 (datasets A–D × light), Fig 9, Fig 11 F1, §4.3 picks."""
+    ensure_offscreen_gl()
+    import dataclasses
+
+    from binpick.atomic_io import write_json_atomic
+    from binpick.bench.two_level_bench import TwoLevelBenchConfig, run_two_level_bench
+    from binpick.bench.two_level_tables import markdown_tables, write_bench_report
+    from binpick.config_override import apply_overrides
+
+    cfg = TwoLevelBenchConfig.quick() if quick else TwoLevelBenchConfig()
+    cfg = apply_overrides(dataclasses.replace(cfg, part=part), list(overrides or []))
+    result = run_two_level_bench(cfg, lambda m: console.print(f"[cyan]{m}"))
+    write_json_atomic(json_out, result)
+    md, report = write_bench_report(result, json_out.parent)
+    results.print(markdown_tables(result))
+    results.print(f"{result['seconds']:.0f} s → {json_out}, {md}, {report}")

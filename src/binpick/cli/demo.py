@@ -1,4 +1,9 @@
-"""``binpick demo``: the main job. Until the vision recipes land, the oracle empties a 12-part bin."""
+"""``binpick demo``: the main job. A few photos in, an emptied bin out (seed 000's two-level recipe).
+
+photos from the cell → calibration → synthesis → training of both networks
+(cached after the first run) → the recipe empties a 12-part bin → a summary
+table here and ``runs/<time>/report.html``.
+"""
 
 from __future__ import annotations
 
@@ -10,42 +15,69 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from binpick.cli.common import ensure_offscreen_gl, friendly_errors, percent, results
+from binpick.cli.common import console, ensure_offscreen_gl, friendly_errors, percent, results
+
+DEMO_PART = "cuboid"
 
 
 @friendly_errors
 def demo(
     parts: Annotated[int, typer.Option("--parts", help="Parts in the bin.")] = 12,
+    part: Annotated[str, typer.Option("--part", help="Part type: a built-in name or an STL/OBJ path.")] = DEMO_PART,
     seed: Annotated[int, typer.Option("--seed", help="Random seed.")] = 0,
+    light: Annotated[str, typer.Option("--light", help="Light preset of the bin: strong, weak or mixed.")] = "mixed",
     out: Annotated[Path | None, typer.Option("--out", help="Run folder (default runs/<time>).")] = None,
 ) -> None:
-    """Build the cell, drop a bin of mixed parts, pick them all with the oracle, print a summary."""
+    """Onboard a part from photos, train both networks, and empty a bin with the two-level recipe."""
     ensure_offscreen_gl()
+    from binpick.atomic_io import write_json_atomic
+    from binpick.cell.sim.cell import SimCell
     from binpick.cell.sim.config import SimCellConfig
-    from binpick.cli.common import oracle_config, sim_cell_factory
-    from binpick.control.pick_run import run_oracle_episodes
+    from binpick.control.pick_run import run_episodes
+    from binpick.recipes.onboarding import onboard
+    from binpick.recipes.overlays import two_level_overlays
+    from binpick.recipes.report import write_report
+    from binpick.recipes.summary import recipe_summary
+    from binpick.recipes.two_level import TwoLevelRecipeConfig, build_controller, run_two_level
 
     out = out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
-    cfg = SimCellConfig(parts=("bracket", "cuboid", "octagonal_prism"), n_parts=parts, seed=seed, light="mixed")
-    results.rule("[bold]binpick demo")
-    results.print(f"cell: UR5e-like arm, suction cup, 4 cameras; {parts} parts ({', '.join(cfg.parts)}), "
-                  f"light '{cfg.light}', seed {seed}")
+    cfg = SimCellConfig(parts=(part,), n_parts=parts, seed=seed, light=light)
+    recipe = TwoLevelRecipeConfig()
+    results.rule("[bold]binpick demo: seed 000's two-level recipe")
+    results.print(f"cell: UR5e-like arm, suction cup, overhead camera, wrist stereo pair; {parts} × {part}, "
+                  f"light '{light}', seed {seed}")
+    timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    result = run_oracle_episodes(sim_cell_factory(cfg), [seed], out / "pick.json", cfg.n_parts, cfg.to_dict(),
-                                 oracle_config(cfg))
-    table = Table(title="oracle picking (ground-truth poses)")
-    table.add_column("#", justify="right")
-    table.add_column("part")
-    table.add_column("result")
-    table.add_column("tilt °", justify="right")
-    table.add_column("sim s", justify="right")
-    for r in result["episodes"][0]["records"]:
-        table.add_row(str(r["attempt"]), f"{r['part_name']} #{r['part_id']}", r["reason"], f"{r['tilt_deg']:.0f}",
-                      f"{r['sim_s']:.1f}")
-    results.print(table)
+    models = onboard(cfg, recipe.onboarding, lambda m: console.print(f"[cyan]step:[/] {m}"))
+    timings["onboarding (photos, calibration, synthesis, training)"] = time.perf_counter() - t0
+
+    t1 = time.perf_counter()
+    console.print("[cyan]step:[/] dropping the bin and imaging what the networks see")
+    overlays = two_level_overlays(build_controller(SimCell(cfg), models, recipe))
+    console.print(f"[cyan]step:[/] picking {parts} parts")
+    result = run_episodes(lambda s: SimCell(cfg), [seed], None, parts,
+                          {"recipe": "two-level", "cell": cfg.to_dict(), "recipe_config": recipe},
+                          lambda cell, on_attempt: run_two_level(cell, cell, models, recipe, on_attempt))
+    result = recipe_summary(result)
+    timings["picking"] = time.perf_counter() - t1
+    write_json_atomic(out / "pick.json", result)
+    report = write_report(out, models, result, overlays, timings)
+    _print_table(result)
     s = result["summary"]
     results.print(
         f"picked {s['picked']}/{s['attempts']} ({percent(s['success_rate'])}), left in bin {s['remaining']}, "
-        f"workspace violations {s['workspace_violations']}, {s['wall_s_per_pick']:.2f} s wall per pick, "
-        f"total {time.perf_counter() - t0:.0f} s → {out / 'pick.json'}"
-    )
+        f"iterations mean {s['iterations_mean']}, first-level error {s['first_level_error_mm_mean']} mm, "
+        f"{s['wall_s_per_pick']:.2f} s wall per pick, total {time.perf_counter() - t0:.0f} s\n"
+        f"report: {report}")
+
+
+def _print_table(result: dict) -> None:
+    table = Table(title="two-level picking")
+    for col, just in (("#", "right"), ("part", "left"), ("result", "left"), ("iterations", "right"),
+                      ("1st-level error mm", "right"), ("sim s", "right")):
+        table.add_column(col, justify=just)
+    for r in result["records"]:
+        err = r.get("first_level_error_mm")
+        table.add_row(str(r["attempt"]), f"{r['part_name']} #{r['part_id']}", r["reason"][:50],
+                      str(r.get("iterations")), "-" if err is None else f"{err:.1f}", f"{r['sim_s']:.1f}")
+    results.print(table)

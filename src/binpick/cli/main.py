@@ -11,8 +11,10 @@ from binpick.cli.bench import bench_app
 from binpick.cli.calibrate import calibrate_app
 from binpick.cli.demo import demo
 from binpick.cli.photos import photos
+from binpick.cli.run import run
 from binpick.cli.sim import sim_app
 from binpick.cli.synth import export_app, synth
+from binpick.cli.train import train
 
 app = typer.Typer(
     help="binpick: vision-guided robotic bin picking with an embedded MuJoCo cell.",
@@ -33,7 +35,9 @@ app.add_typer(calibrate_app, name="calibrate")
 app.add_typer(export_app, name="export")
 app.command("synth", help="Synthesise a training dataset from a photo folder.")(synth)
 app.command("demo", help="The main job: pick a 12-part bin in the cell and print a summary.")(demo)
+app.command("run", help="Run a vision recipe on a fresh bin in the cell (onboards the part if needed).")(run)
 app.command("photos", help="Shoot backgrounds, part photos and calibration views in the cell.")(photos)
+app.command("train", help="Train a recipe network (locator, segmenter) on a synthesised dataset.")(train)
 
 if __name__ == "__main__":
     app()

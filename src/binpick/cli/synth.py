@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from binpick.cli.common import SeedOpt, friendly_errors, results
+from binpick.cli.common import SeedOpt, console, friendly_errors, results
 from binpick.errors import CalibrationError
 
 export_app = typer.Typer(help="Export datasets for other tools.", no_args_is_help=True)
@@ -26,25 +25,27 @@ def synth(
     = False,
     seed: SeedOpt = 0,
     workers: Annotated[int, typer.Option("--workers", help="Processes (output does not depend on it).")] = 0,
+    variant: Annotated[
+        str, typer.Option("--variant", help="Seed 000 dataset: A one strong-light background, B one weak-light, "
+                                            "C eight under varied light, D as C plus interferents and stains.")
+    ] = "D",
 ) -> None:
     """Cut-and-paste synthesis (seed 000 eq 1–12): series 1 (256×256, (m, n) labels) or series 2 (masks)."""
     from binpick.calibration import load_intrinsics
-    from binpick.synth import series1_config, series2_config, synthesize
-    from binpick.synth.photo_folder import load_photo_folder
+    from binpick.synth.from_photos import synthesize_from_photos
+    from binpick.synth.variants import get_variant
 
+    v = get_variant(variant)  # an unknown name fails before any work
     if calibration is None and not no_distortion:
         raise CalibrationError("no calibration given: pass --calibration cam.yaml (from `binpick calibrate camera`) "
                                "or --no-distortion to synthesise with μ = 1")
     camera = load_intrinsics(calibration) if calibration is not None else None
-    inputs = load_photo_folder(photos, level, camera)
-    config = (series1_config if level == 1 else series2_config)(seed=seed)
-    report = synthesize(out, inputs.backgrounds, inputs.parts, view_size_m=inputs.view_size_m, camera=camera,
-                        no_distortion=camera is None, config=config, class_names=inputs.class_names,
-                        workers=workers or os.cpu_count() or 1, progress=True,
-                        mp_context="spawn")  # fork after OpenCV (ROI extraction) ran can deadlock its pool
-    results.print(f"level {level}: {report.n_samples} samples ({report.n_rendered} rendered, {report.n_reused} "
-                  f"resumed) from {len(inputs.backgrounds)} backgrounds and {len(inputs.parts)} parts "
-                  f"in {report.seconds:.1f} s → {out}")
+    report, inputs = synthesize_from_photos(
+        photos, out, level, camera, v.name, seed, workers=workers or None,
+        say=lambda w: console.print(f"[yellow]{w}[/yellow]", highlight=False))
+    results.print(f"level {level}, variant {v.name}: {report.n_samples} samples ({report.n_rendered} rendered, "
+                  f"{report.n_reused} resumed) from {len(inputs.backgrounds)} backgrounds, {len(inputs.parts)} parts "
+                  f"and {len(inputs.interferents)} interferents in {report.seconds:.1f} s → {out}")
 
 
 @export_app.command("coco")

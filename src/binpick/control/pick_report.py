@@ -17,6 +17,11 @@ class AttemptRecord:
     tilt_deg: float
     sim_s: float
     wall_s: float
+    # Recipe-specific measurements (None where a policy has no such step).
+    iterations: int | None = None  # second-level servo iterations (two-level)
+    relocations: int | None = None  # first-level restarts because the wrist pair saw no part (two-level)
+    first_level_error_mm: float | None = None  # first-level fix to the nearest part centre, xy (two-level)
+    first_level_s: float | None = None  # wall time of the first level, motionless check included
 
 
 @dataclass(frozen=True)

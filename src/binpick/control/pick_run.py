@@ -11,9 +11,10 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from binpick.atomic_io import write_json_atomic
 from binpick.control.oracle import OracleConfig, run_oracle
-from binpick.control.pick_report import PickRunReport, combine_reports
+from binpick.control.pick_report import AttemptRecord, PickRunReport, combine_reports
 
 CellFactory = Callable[[int], object]  # seed → a Cell that is also a GroundTruthSource
+Policy = Callable[[object, Callable[[AttemptRecord], None]], PickRunReport]  # (cell, on_attempt) → report
 
 
 def run_oracle_episodes(
@@ -26,6 +27,19 @@ def run_oracle_episodes(
 ) -> dict:
     """Empty one bin per seed with the oracle; returns (and writes) episodes + summary."""
     oracle = oracle or OracleConfig()
+    return run_episodes(make_cell, seeds, json_out, n_parts, config_record,
+                        lambda cell, on_attempt: run_oracle(cell, cell, oracle, progress=on_attempt))
+
+
+def run_episodes(
+    make_cell: CellFactory,
+    seeds: list[int],
+    json_out: Path | None,
+    n_parts: int,
+    config_record: dict,
+    policy: Policy,
+) -> dict:
+    """Empty one bin per seed with ``policy``; returns (and writes) episodes + summary."""
     reports: list[PickRunReport] = []
     episodes = []
     first_cell = make_cell(seeds[0])  # a bad part or config fails here, before any progress is drawn
@@ -44,7 +58,7 @@ def run_oracle_episodes(
                 bar.advance(task, 1 if rec.success else 0)
                 bar.update(task, info=f"last: {rec.reason[:60]}")
 
-            report = run_oracle(cell, cell, oracle, progress=on_attempt)
+            report = policy(cell, on_attempt)
             report = report.with_cell_counters(**cell.safety_counters())
             bar.update(task, completed=report.picked, info=f"{report.picked} picked in {time.perf_counter() - t0:.0f} s")
             reports.append(report)

@@ -23,6 +23,7 @@ from binpick.geometry.transforms import R_TOOL_DOWN, R_align_z, make_T
 class SuctionPickConfig:
     approach_m: float = 0.10  # stand-off along the normal before the final descent
     press_m: float = 0.003  # how far past the surface the descent may go before it gives up
+    overtravel_m: float = 0.0  # extra guarded travel past T_grasp, for surfaces known only to ± this
     transit_z_m: float = 0.26  # tool height for moves between bin and tray
     descend_speed_m_s: float = 0.08
     lift_speed_m_s: float = 0.25
@@ -104,7 +105,7 @@ def execute_suction_pick(cell: Cell, plan: PickPlan, cfg: SuctionPickConfig) -> 
         # Vacuum on before contact and stop the descent at the seal, as industrial
         # pickers do: pressing on past it tips parts that rest on a neighbour.
         cell.set_suction(True)
-        if not cell.move_tool_until_sealed(plan.T_grasp, cfg.descend_speed_m_s):
+        if not cell.move_tool_until_sealed(_past(plan.T_grasp, cfg.overtravel_m), cfg.descend_speed_m_s):
             cell.wait(cfg.seal_wait_s)
         if not cell.vacuum_sealed():
             cell.set_suction(False)
@@ -128,6 +129,13 @@ def execute_suction_pick(cell: Cell, plan: PickPlan, cfg: SuctionPickConfig) -> 
         cell.set_suction(False)
         _recover(cell, cfg)
         return done(False, f"motion_failed: {e}")
+
+
+def _past(T_grasp: np.ndarray, overtravel_m: float) -> np.ndarray:
+    """``T_grasp`` moved ``overtravel_m`` further along the tool's approach axis (+z)."""
+    T = T_grasp.copy()
+    T[:3, 3] += overtravel_m * T[:3, 2]
+    return T
 
 
 def _lift_to_transit(cell: Cell, cfg: SuctionPickConfig) -> None:

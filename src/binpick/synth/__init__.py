@@ -4,7 +4,8 @@ rotations of eq (10)–(12), with point labels (series 1) or class masks (series
 
 Public API: :func:`synthesize`, :func:`export_coco`, :func:`bench_synthesis`,
 :class:`SynthConfig` / :func:`series1_config` / :func:`series2_config`,
-:class:`AugmentConfig`, :class:`PartSpec`, :class:`InterferentSpec`.
+:class:`AugmentConfig`, :class:`PartSpec`, :class:`InterferentSpec`, and seed 000's
+dataset variants A–D (:func:`variant_config`, :data:`VARIANTS`).
 """
 
 from binpick.synth.bench import bench_synthesis
@@ -12,6 +13,8 @@ from binpick.synth.coco import export_coco
 from binpick.synth.config import AugmentConfig, SynthConfig, series1_config, series2_config
 from binpick.synth.dataset import SynthesisReport, synthesize
 from binpick.synth.inputs import InterferentSpec, PartSpec
+from binpick.synth.variants import DEFAULT_VARIANT, VARIANTS, get_variant, variant_config
 
 __all__ = ["synthesize", "SynthesisReport", "export_coco", "bench_synthesis", "SynthConfig", "AugmentConfig",
-           "series1_config", "series2_config", "PartSpec", "InterferentSpec"]
+           "series1_config", "series2_config", "PartSpec", "InterferentSpec", "VARIANTS", "DEFAULT_VARIANT",
+           "get_variant", "variant_config"]

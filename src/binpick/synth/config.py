@@ -98,6 +98,8 @@ class SynthConfig:
             smaller on photos, whose noise defeats LZ77 matching) or ``"default"``.
         max_samples: keep at most this many samples (the first ones), None = all.
         seed: everything random derives from it; same seed → byte-identical dataset.
+        variant: seed 000's dataset variant ``"A"``–``"D"`` this config was made for
+            (:mod:`binpick.synth.variants`), recorded only; None = no preset.
     """
 
     level: Literal[1, 2] = 1
@@ -119,6 +121,7 @@ class SynthConfig:
     max_samples: int | None = None
     seed: int = 0
     augment: AugmentConfig = field(default_factory=AugmentConfig)
+    variant: str | None = None
 
     def __post_init__(self) -> None:
         if self.level not in (1, 2):
@@ -151,6 +154,10 @@ class SynthConfig:
             raise ConfigError(f"png_compression must be 0–9, got {self.png_compression!r}")
         if self.max_samples is not None and int(self.max_samples) < 1:
             raise ConfigError(f"max_samples must be >= 1 or None, got {self.max_samples!r}")
+        if self.variant is not None:
+            from binpick.synth.variants import get_variant
+
+            object.__setattr__(self, "variant", get_variant(self.variant).name)
         if isinstance(self.augment, dict):
             object.__setattr__(self, "augment", AugmentConfig(**_tuples(self.augment)))
 

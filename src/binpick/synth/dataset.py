@@ -7,7 +7,8 @@ Layout of ``DATASET/``::
     instances/000000.png   uint16 instance ids (1 = primary part, 2… = extra parts, 0 = none)
     labels/000000.json     one label line per sample (the commit marker, kept for resume)
     labels.jsonl           every label line, in index order (rebuilt from labels/ at the end)
-    manifest.json          config, seed, input sha256s, skipped inputs, counts, version
+    manifest.json          config, seed, input sha256s, skipped inputs, counts, version,
+                           the dataset variant (A–D, ``variant``) and ``warnings``
 
 Every sample's randomness is ``sample_rng(seed, index)``, so the bytes do not
 depend on ``workers`` or on interruptions. Rerunning into the same folder with
@@ -64,6 +65,7 @@ def prepare_job(
     backgrounds: Sequence[ImageSource], parts: Sequence[PartSpec], *, view_size_m: tuple[float, float],
     camera: CameraIntrinsics | None, no_distortion: bool, config: SynthConfig,
     interferents: Sequence[InterferentSpec] = (), class_names: dict[int, str] | None = None,
+    variant_info: dict[str, Any] | None = None, warnings: Sequence[str] = (),
 ) -> tuple[Job, dict[str, Any]]:
     """Check every input and build the :class:`Job` and the manifest (without counts of labels).
 
@@ -115,11 +117,14 @@ def prepare_job(
                               "sha256": c.sha256} for c in inter],
         },
         "classes": {str(k): names[k] for k in sorted(names)},
+        "variant": variant_info,
+        "warnings": [str(w) for w in warnings],
     }
     fp = hashlib.sha256(json.dumps(manifest, sort_keys=True, default=str).encode()).hexdigest()
     manifest["fingerprint"] = fp
     manifest["counts"] = {"combinations": n_comb, "samples": int(len(kept)), "backgrounds": len(bgs),
-                          "skipped_backgrounds": len(skipped), "parts": len(cuts), "interferents": len(inter)}
+                          "skipped_backgrounds": len(skipped), "parts": len(cuts), "interferents": len(inter),
+                          "warnings": len(manifest["warnings"])}
     return job, manifest
 
 
@@ -183,7 +188,8 @@ def synthesize(
     view_size_m: tuple[float, float], camera: CameraIntrinsics | None = None, no_distortion: bool = False,
     config: SynthConfig | None = None, interferents: Sequence[InterferentSpec] = (),
     class_names: dict[int, str] | None = None, workers: int = 1, progress: Progress | bool | None = None,
-    mp_context: str | None = None, fsync: bool = False,
+    mp_context: str | None = None, fsync: bool = False, variant_info: dict[str, Any] | None = None,
+    warnings: Sequence[str] = (),
 ) -> SynthesisReport:
     """Synthesise (or resume) the dataset of ``config`` into ``out_dir``.
 
@@ -202,13 +208,15 @@ def synthesize(
             exception raised by the callback stops the run; rerun to resume.
         mp_context: ``"fork"`` (default where available) or ``"spawn"``.
         fsync: fsync every per-sample file (slow; for power-loss safety).
+        variant_info: the dataset variant (A–D) and what it selected, for ``manifest["variant"]``.
+        warnings: lines recorded in ``manifest["warnings"]`` (counted in ``counts.warnings``).
     """
     t0 = time.perf_counter()
     out = Path(out_dir)
     cfg = config or SynthConfig()
     job, manifest = prepare_job(backgrounds, parts, view_size_m=view_size_m, camera=camera,
                                 no_distortion=no_distortion, config=cfg, interferents=interferents,
-                                class_names=class_names)
+                                class_names=class_names, variant_info=variant_info, warnings=warnings)
     _claim_folder(out, manifest)
     n = len(job.candidates)
     todo = [i for i in range(n) if not sample_done(out, i, cfg)]

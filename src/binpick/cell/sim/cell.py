@@ -32,7 +32,7 @@ from binpick.cell.truth import GraspCandidate, PartState, Visibility
 from binpick.cell.workspace import WorkspaceLimits
 from binpick.errors import UnknownNameError, WorkspaceViolationError
 from binpick.geometry.camera import project_points
-from binpick.geometry.transforms import invert_T, transform_points
+from binpick.geometry.transforms import R_from_quat_wxyz, invert_T, transform_points
 
 log = logging.getLogger(__name__)
 
@@ -264,13 +264,22 @@ class SimCell:
         cols = px[:, 0, None, None] + offsets[None, None, :]
         return bool(np.all(ids[rows, cols] == board_geom))
 
-    def place_part(self, pid: int, xy_m: tuple[float, float], yaw_rad: float = 0.0) -> None:
-        """Lay a part with its z axis up at ``xy_m`` on the bin floor and let it settle (photo staging)."""
+    def place_part(self, pid: int, xy_m: tuple[float, float], yaw_rad: float = 0.0,
+                   quat_wxyz: np.ndarray | None = None) -> None:
+        """Lay a part at ``xy_m`` just above the bin floor and let it settle (photo staging).
+
+        Its z axis points up, turned by ``yaw_rad``; or it has the orientation ``quat_wxyz``
+        and falls onto whichever face that leads to.
+        """
         geo = self.part_types[self.part_kind[pid]]
-        z = self.config.bin.floor_thickness_m - float(geo.visual_vertices[:, 2].min()) + 0.002
-        c, s_ = np.cos(yaw_rad / 2), np.sin(yaw_rad / 2)
-        self._unpark(pid, np.array([xy_m[0], xy_m[1], z]), np.array([c, 0.0, 0.0, s_]))
-        self.motion.hold(self._settled, 1.5)
+        settle_s = 1.5 if quat_wxyz is None else 3.0  # a tipped part rolls onto a face first
+        if quat_wxyz is None:
+            quat_wxyz = np.array([np.cos(yaw_rad / 2), 0.0, 0.0, np.sin(yaw_rad / 2)])
+        q = np.asarray(quat_wxyz, float) / np.linalg.norm(quat_wxyz)
+        lowest = float((geo.visual_vertices @ R_from_quat_wxyz(q).T)[:, 2].min())
+        z = self.config.bin.floor_thickness_m - lowest + 0.002
+        self._unpark(pid, np.array([xy_m[0], xy_m[1], z]), q)
+        self.motion.hold(self._settled, settle_s)
 
     def T_tool_camera(self, camera: str) -> np.ndarray:
         """Ground truth of an eye-in-hand camera's pose on the tool (what hand-eye calibration recovers)."""

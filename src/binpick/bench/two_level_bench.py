@@ -1,0 +1,194 @@
+"""``binpick bench two-level``: seed 000's experiments reproduced in the cell.
+
+* Table 1: locators trained on datasets A–D, each tested under low, strong,
+  mixed and mixed + contamination light: the share of first-level fixes after
+  which the part lies wholly inside both wrist cameras' views. Every variant is
+  tested on the same scenes.
+* Fig 9: mean absolute x and y error of the first level (same trials).
+* Fig 11: pixel F1 (eq 25–27) of the segmenter on wrist_left images taken from
+  the standard pose perturbed in yaw, pitch, roll and distance.
+* §4.3: picks in random light with interferents: success, servo iterations,
+  first-level time, time per pick.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from binpick.cell.sim.cell import SimCell
+from binpick.cell.sim.config import SimCellConfig
+from binpick.geometry.transforms import R_TOOL_DOWN, make_T, rotation_about_axis
+from binpick.recipes.onboarding import ModelSet, OnboardingConfig, onboard
+from binpick.recipes.two_level import TwoLevelRecipeConfig, build_controller, part_centres
+
+__all__ = ["TwoLevelBenchConfig", "CONDITIONS", "F1_CONDITIONS", "run_two_level_bench", "pixel_f1"]
+
+Say = Callable[[str], None]
+
+# Table 1's test conditions → (light preset, contamination)
+CONDITIONS: dict[str, tuple[str, bool]] = {
+    "low": ("weak", False), "strong": ("strong", False), "mixed": ("mixed", False),
+    "mixed+cntm": ("mixed", True),
+}
+# Fig 11: (axis, angle in degrees, distance offset in metres). Yaw turns the view about the base x
+# axis through the part, pitch about base y, roll about the vertical (the tool axis).
+F1_CONDITIONS: dict[str, tuple[str, float, float]] = {
+    "standard": ("z", 0.0, 0.0), "long": ("z", 0.0, 0.08), "short": ("z", 0.0, -0.08),
+    "yaw+10": ("x", 10.0, 0.0), "yaw-10": ("x", -10.0, 0.0), "yaw+20": ("x", 20.0, 0.0), "yaw-20": ("x", -20.0, 0.0),
+    "pitch+10": ("y", 10.0, 0.0), "pitch-10": ("y", -10.0, 0.0), "pitch+20": ("y", 20.0, 0.0),
+    "pitch-20": ("y", -20.0, 0.0), "roll30": ("z", 30.0, 0.0), "roll60": ("z", 60.0, 0.0),
+}
+PAPER = {
+    "table1": {"A": {"low": 0.0, "strong": 0.9, "mixed": 0.5, "mixed+cntm": 0.9},
+               "B": {"low": 0.0, "strong": 0.0, "mixed": 0.0, "mixed+cntm": 0.0},
+               "C": {"low": 1.0, "strong": 1.0, "mixed": 1.0, "mixed+cntm": 0.8},
+               "D": {"low": 1.0, "strong": 1.0, "mixed": 1.0, "mixed+cntm": 0.9}},
+    "position_error_mm": {"D": {"x": 1.9, "y": 1.5}},
+    "f1": {"standard": 0.92},
+    "picks": {"success_rate": 1.0, "iterations_mean": 3.5, "iterations_max": 8, "first_level_s": 1.2,
+              "s_per_pick": 32.0},
+}
+
+
+@dataclass(frozen=True)
+class TwoLevelBenchConfig:
+    part: str = "cuboid"
+    variants: tuple[str, ...] = ("A", "B", "C", "D")
+    table1_trials: int = 25  # scenes per condition (every variant sees the same ones)
+    f1_images: int = 15  # per Fig-11 condition: 13 × 15 = 195 images, as the paper
+    pick_episodes: int = 12
+    pick_parts: int = 9  # parts per bin: 12 × 9 = 108 attempts at least
+    seed: int = 1000  # scenes are seeded from here; the models from the onboarding seed
+    onboarding: OnboardingConfig = field(default_factory=OnboardingConfig)
+    recipe: TwoLevelRecipeConfig = field(default_factory=TwoLevelRecipeConfig)
+
+    @classmethod
+    def quick(cls) -> TwoLevelBenchConfig:
+        return cls(table1_trials=6, f1_images=4, pick_episodes=2, pick_parts=6)
+
+
+def pixel_f1(pred: np.ndarray, truth: np.ndarray) -> float:
+    """Eq (27): ``2·TP / (2·TP + FP + FN)`` of two boolean masks (1.0 when both are empty)."""
+    tp = int(np.sum(pred & truth))
+    fp, fn = int(np.sum(pred & ~truth)), int(np.sum(~pred & truth))
+    return 1.0 if tp + fp + fn == 0 else 2 * tp / (2 * tp + fp + fn)
+
+
+def run_two_level_bench(cfg: TwoLevelBenchConfig, say: Say = lambda _m: None) -> dict:
+    """Every experiment; the JSON the bars read (``table1``, ``position_error_mm``, ``f1``, ``picks``)."""
+    t0 = time.perf_counter()
+    base_cell = SimCellConfig(parts=(cfg.part,), n_parts=1, seed=cfg.seed)
+    models = {v: onboard(base_cell, cfg.onboarding, say, locator_variant=v) for v in cfg.variants}
+    say("table 1 and fig 9: first-level trials")
+    table1, errors = _table1(cfg, base_cell, models, say)
+    say("fig 11: second-level F1")
+    f1 = _f1(cfg, base_cell, models[cfg.onboarding.variant])
+    say("§4.3: picking")
+    picks = _picks(cfg, models[cfg.onboarding.variant], say)
+    return {
+        "table1": table1, "position_error_mm": errors, "f1": f1, "picks": picks, "paper": PAPER,
+        "config": _plain(dataclasses.asdict(cfg)), "seconds": time.perf_counter() - t0,
+        "models": {v: str(m.locator) for v, m in models.items()},
+    }
+
+
+def _table1(cfg: TwoLevelBenchConfig, base: SimCellConfig, models: dict[str, ModelSet], say: Say):
+    hits = {v: {c: [] for c in CONDITIONS} for v in cfg.variants}
+    errs = {v: [] for v in cfg.variants}
+    for c_i, (cond, (light, cntm)) in enumerate(CONDITIONS.items()):
+        cell = SimCell(dataclasses.replace(base, light=light, contamination=cntm, seed=cfg.seed + 100 * c_i))
+        controllers = {v: build_controller(cell, m, cfg.recipe) for v, m in models.items()}
+        for trial in range(cfg.table1_trials):
+            if trial:
+                cell.reset(cfg.seed + 100 * c_i + trial)
+            centre = next(iter(part_centres(cell).values()))
+            for v, ctl in controllers.items():
+                fix = ctl.first_level()
+                ok = fix is not None and ctl.move_above(np.r_[fix.point_base_m[:2], ctl.cfg.plane_z_m]) \
+                    and _in_both_wrist_views(cell)
+                hits[v][cond].append(bool(ok))
+                if fix is not None:
+                    errs[v].append(np.abs(fix.point_base_m[:2] - centre) * 1000)
+        say(f"  {cond}: " + ", ".join(f"{v} {np.mean(hits[v][cond]):.0%}" for v in cfg.variants))
+    table1 = {v: {c: float(np.mean(h)) for c, h in hits[v].items()} for v in cfg.variants}
+    errors = {v: {"x": float(np.mean([e[0] for e in es])), "y": float(np.mean([e[1] for e in es])),
+                  "n": len(es)} for v, es in errs.items() if es}
+    return table1, errors
+
+
+def _in_both_wrist_views(cell: SimCell) -> bool:
+    """The part lies wholly inside both wrist images (its mask does not touch their borders)."""
+    for cam in ("wrist_left", "wrist_right"):
+        inst = cell.render_truth(cam)["instances"] > 0
+        if inst.sum() < 50 or inst[0].any() or inst[-1].any() or inst[:, 0].any() or inst[:, -1].any():
+            return False
+    return True
+
+
+def _f1(cfg: TwoLevelBenchConfig, base: SimCellConfig, models: ModelSet) -> dict:
+    cell = SimCell(dataclasses.replace(base, light="mixed", seed=cfg.seed + 7000))
+    ctl = build_controller(cell, models, cfg.recipe)
+    h = cfg.recipe.controller.standard_height_m
+    scores: dict[str, list[float]] = {c: [] for c in F1_CONDITIONS}
+    for i in range(cfg.f1_images):
+        if i:
+            cell.reset(cfg.seed + 7000 + i)
+        centre = next(iter(part_centres(cell).values()))
+        top_z = cell.part_surface_points(1)[:, 2].max()
+        for cond, (axis, deg, dz) in F1_CONDITIONS.items():
+            T = _viewpoint(np.r_[centre, top_z], h + dz, axis, np.radians(deg))
+            T_ok = cell.reachable_tool_pose(T, yaw_search=False)
+            if T_ok is None:
+                continue
+            cell.move_tool(T_ok, 0.8)
+            frame = cell.capture("wrist_left")
+            truth = cell.render_truth("wrist_left")["instances"] > 0
+            scores[cond].append(pixel_f1(ctl.segment(frame.rgb) > 0.5, truth))
+        cell.home()
+    return {c: (float(np.mean(s)) if s else None) for c, s in scores.items()} | {
+        "_images": {c: len(s) for c, s in scores.items()}}
+
+
+def _viewpoint(point: np.ndarray, height_m: float, axis: str, angle_rad: float) -> np.ndarray:
+    """The standard pose (tool straight down, ``height_m`` above ``point``) turned about ``point``."""
+    T_std = make_T(R_TOOL_DOWN, point + [0.0, 0.0, height_m])
+    if angle_rad == 0.0:
+        return T_std
+    R = rotation_about_axis(np.eye(3)["xyz".index(axis)], angle_rad)
+    T_turn = make_T(R, point - R @ point)  # rotation about the line through ``point``
+    return T_turn @ T_std
+
+
+def _picks(cfg: TwoLevelBenchConfig, models: ModelSet, say: Say) -> dict:
+    from binpick.control.pick_run import run_episodes
+    from binpick.recipes.summary import recipe_summary
+    from binpick.recipes.two_level import run_two_level
+
+    lights = ("strong", "weak", "mixed")
+    rng = np.random.default_rng(cfg.seed)
+    seeds = [cfg.seed + 5000 + i for i in range(cfg.pick_episodes)]
+    light_of = {s: lights[int(rng.integers(len(lights)))] for s in seeds}
+
+    def make_cell(seed: int) -> SimCell:
+        return SimCell(SimCellConfig(parts=(cfg.part,), n_parts=cfg.pick_parts, seed=seed, light=light_of[seed],
+                                     contamination=True))
+
+    result = recipe_summary(run_episodes(make_cell, seeds, None, cfg.pick_parts, {"lights": light_of},
+                                         lambda cell, cb: run_two_level(cell, cell, models, cfg.recipe, cb)))
+    s = result["summary"]
+    return {"attempts": s["attempts"], "picked": s["picked"], "success_rate": s["success_rate"],
+            "iterations_mean": s["iterations_mean"], "iterations_max": s["iterations_max"],
+            "first_level_s": s["first_level_s_mean"], "first_level_error_mm": s["first_level_error_mm_mean"],
+            "s_per_pick": s["wall_s_per_pick"], "sim_s_per_pick": s["sim_s_per_pick"],
+            "remaining": s["remaining"], "failure_reasons": s["failure_reasons"], "lights": light_of}
+
+
+def _plain(d):
+    import json
+
+    return json.loads(json.dumps(d, default=str))

@@ -1,0 +1,75 @@
+"""Markdown tables (ours beside the paper's) and a small HTML report for ``bench two-level``."""
+
+from __future__ import annotations
+
+import html
+from pathlib import Path
+
+from binpick.atomic_io import write_bytes_atomic
+
+__all__ = ["markdown_tables", "write_bench_report"]
+
+
+def _pct(x) -> str:
+    return "–" if x is None else f"{100 * x:.0f} %"
+
+
+def _num(x, fmt: str = "{:.2f}") -> str:
+    return "–" if x is None else fmt.format(x)
+
+
+def markdown_tables(res: dict) -> str:
+    paper = res["paper"]
+    conds = list(next(iter(res["table1"].values())))
+    out = ["## Table 1: first-level success (ours / paper)", "",
+           "| condition | " + " | ".join(f"{v}" for v in res["table1"]) + " |",
+           "|---|" + "---|" * len(res["table1"])]
+    for c in conds:
+        out.append(f"| {c} | " + " | ".join(
+            f"{_pct(res['table1'][v][c])} / {_pct(paper['table1'].get(v, {}).get(c))}" for v in res["table1"]) + " |")
+    out += ["", "## Fig 9: first-level position error, mean absolute (mm)", "", "| dataset | x | y | trials | paper |",
+            "|---|---|---|---|---|"]
+    for v, e in res["position_error_mm"].items():
+        p = paper["position_error_mm"].get(v)
+        out.append(f"| {v} | {e['x']:.1f} | {e['y']:.1f} | {e['n']} | "
+                   + (f"x {p['x']}, y {p['y']}" if p else "–") + " |")
+    out += ["", "## Fig 11: second-level F1 (eq 27)", "", "| condition | F1 | images |", "|---|---|---|"]
+    for c, f in res["f1"].items():
+        if not c.startswith("_"):
+            out.append(f"| {c} | {_num(f, '{:.3f}')} | {res['f1']['_images'][c]} |")
+    out.append(f"\nPaper: average F1 0.92; −8 %/−14 % at yaw ±10°/±20°, −7 %/−13 % pitch, −2 %/−4 % roll 30°/60°.")
+    p, pp = res["picks"], paper["picks"]
+    out += ["", "## §4.3: picking in random light with interferents", "", "| measure | ours | paper |", "|---|---|---|",
+            f"| attempts | {p['attempts']} | 400 |", f"| success rate | {_pct(p['success_rate'])} | ~100 % |",
+            f"| iterations mean / max | {_num(p['iterations_mean'])} / {_num(p['iterations_max'], '{:.0f}')} | "
+            f"{pp['iterations_mean']} / {pp['iterations_max']} |",
+            f"| first-level time (s, wall) | {_num(p['first_level_s'])} | {pp['first_level_s']} |",
+            f"| time per pick (s, wall) | {_num(p['s_per_pick'])} | {pp['s_per_pick']} |",
+            f"| time per pick (s, simulated) | {_num(p['sim_s_per_pick'])} | |"]
+    return "\n".join(out) + "\n"
+
+
+def _bars(values: dict[str, float | None], title: str) -> str:
+    w, bar = 60, 18
+    rows = []
+    for i, (k, v) in enumerate(values.items()):
+        v = v or 0.0
+        rows.append(f'<text x="0" y="{i * 24 + 14}" font-size="11">{html.escape(k)}</text>'
+                    f'<rect x="{w}" y="{i * 24}" width="{300 * min(v, 1.0):.0f}" height="{bar}" fill="#1f77b4"/>'
+                    f'<text x="{w + 305}" y="{i * 24 + 14}" font-size="11">{v:.2f}</text>')
+    return (f'<h3>{html.escape(title)}</h3><svg width="420" height="{24 * len(values)}" '
+            f'xmlns="http://www.w3.org/2000/svg">{"".join(rows)}</svg>')
+
+
+def write_bench_report(res: dict, out_dir: Path) -> tuple[Path, Path]:
+    """``two_level.md`` and ``report.html`` (tables + bar plots) under ``out_dir``."""
+    md = markdown_tables(res)
+    md_path, html_path = out_dir / "two_level.md", out_dir / "report.html"
+    write_bytes_atomic(md_path, md.encode())
+    plots = [_bars(res["table1"][v], f"Table 1, dataset {v}") for v in res["table1"]]
+    plots.append(_bars({c: f for c, f in res["f1"].items() if not c.startswith("_")}, "Fig 11: F1"))
+    doc = (f'<!doctype html><html><head><meta charset="utf-8"><title>bench two-level</title></head>'
+           f'<body style="font-family:sans-serif;max-width:1000px;margin:auto"><pre>{html.escape(md)}</pre>'
+           f'{"".join(plots)}</body></html>')
+    write_bytes_atomic(html_path, doc.encode())
+    return md_path, html_path

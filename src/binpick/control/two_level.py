@@ -1,0 +1,199 @@
+"""Seed 000's two-level controller (§3, §4.3): coarse overhead fix, fine stereo servo, suction pick.
+
+One cycle: wait until the overhead fix is motionless (< 12 mm over 1 s) → move
+the tool to the standard height above it → servo on the wrist-pair estimate
+until the part's centre is under the middle of the two lenses (or the
+iteration limit) → descend along the estimated surface normal with the
+vacuum on → verify, lift, place, return. If the wrist pair sees no part,
+retract and restart the first level with that spot masked out.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from binpick.cell.interface import Cell
+from binpick.control.suction_pick import SuctionPickConfig, execute_suction_pick, plan_suction_pick
+from binpick.errors import CellError
+from binpick.geometry.transforms import R_TOOL_DOWN, make_T
+from binpick.perception.motionless import is_motionless
+from binpick.perception.networks import Locate, Segment
+from binpick.perception.overhead_locate import OverheadFix, Suppressed, locate_on_plane
+from binpick.perception.stereo_part import StereoConfig, StereoEstimate, locate_in_pair
+
+__all__ = ["TwoLevelConfig", "CycleResult", "TwoLevelController"]
+
+
+@dataclass(frozen=True)
+class TwoLevelConfig:
+    """Settings of the two-level controller (lengths in metres, times in seconds)."""
+
+    plane_z_m: float = 0.03  # the first level's working plane (the bin floor plus a part's half height)
+    standard_height_m: float = 0.30  # tool above the part for the wrist view (seed 000 §4.3.1)
+    still_window_s: float = 1.0  # §3: motionless = moved < still_tol_m over still_window_s
+    still_tol_m: float = 0.012
+    still_period_s: float = 0.25
+    still_timeout_s: float = 5.0
+    servo_tol_m: float = 0.003  # lateral error under which the part counts as centred
+    max_iterations: int = 8  # servo iterations per attempt (seed 000: mean 3.5, max 8)
+    max_relocations: int = 3  # first-level restarts per cycle when the pair sees no part
+    suppress_radius_m: float = 0.035
+    suppress_cycles: int = 4  # how long a failed spot stays masked
+    move_speed_m_s: float = 0.6
+    settle_s: float = 0.15  # wait after each servo move before the next capture
+    stereo: StereoConfig = field(default_factory=StereoConfig)
+    pick: SuctionPickConfig = field(default_factory=lambda: SuctionPickConfig(overtravel_m=0.03))
+
+
+@dataclass(frozen=True)
+class CycleResult:
+    """What one cycle did: the record a recipe report keeps per attempt."""
+
+    attempted: bool  # False: nothing was found (no pick was tried)
+    success: bool
+    reason: str
+    iterations: int  # second-level servo iterations
+    relocations: int  # first-level restarts (part not in the wrist view)
+    first_level: OverheadFix | None
+    estimate: StereoEstimate | None
+    first_level_s: float  # wall time of the first level, motionless check included
+    servo_errors_m: tuple[float, ...]  # lateral error at each iteration
+
+
+class TwoLevelController:
+    """Picks one part per :meth:`cycle` through a cell and the two networks."""
+
+    def __init__(self, cell: Cell, locate: Locate, segment: Segment, cfg: TwoLevelConfig,
+                 overhead_background: np.ndarray | None = None) -> None:
+        self.cell, self.locate, self.segment, self.cfg = cell, locate, segment, cfg
+        self.background = overhead_background
+        self._suppressed: list[tuple[Suppressed, int]] = []  # (disc, cycles left)
+
+    # ------------------------------------------------------------------ cycle
+    def cycle(self) -> CycleResult:
+        """Locate, servo and pick one part."""
+        self._age_suppressed()
+        relocations, fix, t_first = 0, None, 0.0
+        while relocations <= self.cfg.max_relocations:
+            t0 = time.perf_counter()
+            fix = self.first_level()
+            t_first += time.perf_counter() - t0
+            if fix is None:
+                return CycleResult(False, False, "not_found: the first level found no motionless part",
+                                   0, relocations, None, None, t_first, ())
+            est, iterations, errors = self.second_level(fix)
+            if est is not None:
+                return self._pick(fix, est, iterations, relocations, t_first, errors)
+            relocations += 1  # the part is not in the wrist view: retract, mask the spot, restart
+            self._suppress(fix.point_base_m)
+            self._retract()
+        return CycleResult(False, False, "not_in_view: the wrist pair saw no part at the first level's fixes",
+                           0, relocations, fix, None, t_first, ())
+
+    def first_level(self) -> OverheadFix | None:
+        """The overhead fix once it has been motionless for the configured window, or None on timeout."""
+        cfg = self.cfg
+        self._out_of_view()
+        track: list[tuple[float, np.ndarray]] = []
+        fix = None
+        t_end = self.cell.time_s() + cfg.still_timeout_s
+        while self.cell.time_s() <= t_end:
+            fix = locate_on_plane(self.cell.capture("overhead"), self.locate, cfg.plane_z_m,
+                                  [s for s, _ in self._suppressed], self.background)
+            if fix is not None:
+                track.append((fix.stamp_s, fix.point_base_m[:2]))
+                if is_motionless(track, cfg.still_window_s, cfg.still_tol_m):
+                    return fix
+            self.cell.wait(cfg.still_period_s)
+        return None
+
+    def second_level(self, fix: OverheadFix) -> tuple[StereoEstimate | None, int, tuple[float, ...]]:
+        """Servo over the part until centred; (estimate, iterations, lateral errors)."""
+        cfg = self.cfg
+        target = np.r_[fix.point_base_m[:2], cfg.plane_z_m]
+        errors: list[float] = []
+        est = None
+        for iteration in range(1, cfg.max_iterations + 1):
+            if not self.move_above(target):
+                return est, iteration - 1, tuple(errors)
+            est = self._stereo(target)
+            if est is None:
+                return None, iteration, tuple(errors)
+            tool_xy = self.cell.tool_pose()[:2, 3]
+            errors.append(float(np.linalg.norm(est.point_base_m[:2] - tool_xy)))
+            if errors[-1] <= cfg.servo_tol_m:
+                return est, iteration, tuple(errors)
+            target = est.point_base_m.copy()
+        return est, cfg.max_iterations, tuple(errors)
+
+    # --------------------------------------------------------------- helpers
+    def _stereo(self, target: np.ndarray) -> StereoEstimate | None:
+        left, right = self.cell.capture("wrist_left"), self.cell.capture("wrist_right")
+        axis_point = self.cell.tool_pose()[:3, 3] - np.array([0.0, 0.0, self.cfg.standard_height_m])
+        return locate_in_pair(left, right, self.segment(left.rgb), self.segment(right.rgb), axis_point,
+                              self.cfg.stereo)
+
+    def move_above(self, point: np.ndarray) -> bool:
+        """Tool straight down at the standard height over ``point``; False when unreachable."""
+        T = make_T(R_TOOL_DOWN, np.r_[point[:2], point[2] + self.cfg.standard_height_m])
+        T_ok = self.cell.reachable_tool_pose(T, yaw_search=True)
+        if T_ok is None:
+            return False
+        try:
+            self.cell.move_tool(T_ok, self.cfg.move_speed_m_s)
+        except CellError:
+            return False
+        self.cell.wait(self.cfg.settle_s)
+        return True
+
+    def _pick(self, fix: OverheadFix, est: StereoEstimate, iterations: int, relocations: int, t_first: float,
+              errors: tuple[float, ...]) -> CycleResult:
+        plan = plan_suction_pick(self.cell, est.point_base_m, est.normal_base, self.cfg.pick)
+        if plan is None:
+            self._suppress(est.point_base_m)
+            return CycleResult(True, False, "no_reachable_pose: no collision-free approach to the estimate",
+                               iterations, relocations, fix, est, t_first, errors)
+        outcome = execute_suction_pick(self.cell, plan, self.cfg.pick)
+        if not outcome.success:
+            self._suppress(est.point_base_m)
+        return CycleResult(True, outcome.success, outcome.reason, iterations, relocations, fix, est, t_first,
+                           errors)
+
+    def _suppress(self, point_base_m: np.ndarray) -> None:
+        self._suppressed.append((Suppressed(np.asarray(point_base_m, float).copy(), self.cfg.suppress_radius_m),
+                                 self.cfg.suppress_cycles))
+
+    def _age_suppressed(self) -> None:
+        self._suppressed = [(s, n - 1) for s, n in self._suppressed if n > 1]
+
+    def _retract(self) -> None:
+        T = self.cell.tool_pose()
+        try:
+            self.cell.move_tool(make_T(R_TOOL_DOWN, np.r_[T[:2, 3], max(T[2, 3], self.cfg.pick.transit_z_m)]),
+                                self.cfg.move_speed_m_s)
+        except CellError:
+            self.cell.home()
+
+    def _out_of_view(self) -> None:
+        """The arm at home, so that it does not hide the bin from the overhead camera."""
+        self.cell.home()
+
+
+def run_cycles(controller: TwoLevelController, bin_empty: Callable[[], bool], max_attempts: int = 200,
+               max_idle_cycles: int = 3, on_cycle: Callable[[CycleResult], None] | None = None) -> list[CycleResult]:
+    """Cycle until ``bin_empty()``, ``max_attempts`` picks were tried, or ``max_idle_cycles`` cycles in a
+    row found nothing or failed."""
+    results: list[CycleResult] = []
+    idle = 0
+    while not bin_empty() and sum(r.attempted for r in results) < max_attempts and idle < max_idle_cycles:
+        r = controller.cycle()
+        results.append(r)
+        idle = 0 if r.success else idle + 1
+        if on_cycle:
+            on_cycle(r)
+    controller.cell.home()
+    return results

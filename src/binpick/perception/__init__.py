@@ -1,0 +1,1 @@
+"""Perception: images in, part positions and surfaces out (no robot, no simulator)."""

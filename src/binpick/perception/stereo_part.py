@@ -1,0 +1,215 @@
+"""Second level of seed 000 (§3.4): one part's 3-D position from its silhouettes in the wrist pair.
+
+Pipeline: segment both images → the left silhouette nearest to the tool axis →
+its partner in the right image (nearest to where the left centroid's ray lands at
+the expected depth) → both centroids undistorted to ideal pixels → depth by eq (24)
+when the calibrated pair is parallel, else by eq (23) → base frame. Optionally a
+plane fit to the dense disparity inside the silhouette gives the surface normal,
+and restricts the silhouette to its top face when it spans several stacked parts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from binpick.cell.interface import Frame
+from binpick.geometry.camera import pixels_to_rays, project_points, undistort_pixels
+from binpick.geometry.transforms import invert_T, transform_points
+from binpick.perception.blobs import Blob, find_blobs, nearest_blob
+from binpick.perception.stereo_equations import is_parallel_pair, point_general, point_parallel
+from binpick.perception.stereo_surface import (PlaneFit, disparity, fit_plane, points_left, rectified_mask,
+                                               rectify)
+
+__all__ = ["StereoConfig", "StereoEstimate", "locate_in_pair"]
+
+
+@dataclass(frozen=True)
+class StereoConfig:
+    threshold: float = 0.5  # segmentation probability cut
+    min_area_px: int = 150
+    max_area_ratio: float = 2.5  # a right silhouette must be within this factor of the left one's area
+    surface: bool = True  # fit a plane to the dense disparity (normal + top face)
+    top_band_m: float = 0.012  # the top face: points within this of the highest point of the silhouette
+    top_face_centroid: bool = False  # centre on the top face's hull instead of the whole silhouette
+    patch_radius_m: float = 0.02  # the local surface under the cup: dense points this close to the centre ray
+    max_tilt_deg: float = 45.0  # a steeper fitted plane is distrusted (the normal falls back to the tool axis)
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class StereoEstimate:
+    """Where the part under the wrist pair is.
+
+    Attributes:
+        point_base_m: ``(3,)`` the silhouette's centre on the part, base frame, metres.
+        normal_base: ``(3,)`` unit surface normal (up, base frame); +z when no plane was fitted.
+        yaw_base_rad: the silhouette's major axis about base z, or None when round.
+        depth_m: the point's depth in the left camera, metres.
+        equation: ``"eq24"`` (parallel pair) or ``"eq23"`` (general).
+        centroid_left_px, centroid_right_px: ``(2,)`` raw-image centroids used.
+        plane: the fitted top-face plane (left camera frame) or None.
+    """
+
+    point_base_m: np.ndarray
+    normal_base: np.ndarray
+    yaw_base_rad: float | None
+    depth_m: float
+    equation: str
+    centroid_left_px: np.ndarray
+    centroid_right_px: np.ndarray
+    plane: PlaneFit | None = None
+    blobs: tuple[int, int] = field(default=(0, 0))  # silhouettes found left, right
+
+
+def locate_in_pair(left: Frame, right: Frame, prob_left: np.ndarray, prob_right: np.ndarray,
+                   axis_point_base_m: np.ndarray, cfg: StereoConfig = StereoConfig()) -> StereoEstimate | None:
+    """The part nearest to ``axis_point_base_m`` (a point on the tool axis at the expected depth).
+
+    Args:
+        left, right: the two frames (their intrinsics and poses are the calibration).
+        prob_left, prob_right: ``(H, W)`` part probabilities of each image.
+        axis_point_base_m: ``(3,)`` base-frame point where the part is expected.
+
+    Returns:
+        The estimate, or None when no matching silhouette pair is found.
+    """
+    T_left_base = invert_T(left.T_base_camera)
+    T_right_left = invert_T(right.T_base_camera) @ left.T_base_camera
+    expected_left = transform_points(T_left_base, axis_point_base_m[None])[0]
+    blobs_l = find_blobs(prob_left, cfg.threshold, cfg.min_area_px)
+    blob_l = nearest_blob(blobs_l, project_points(expected_left[None], left.intrinsics)[0])
+    if blob_l is None:
+        return None
+    depth_guess = _depth_along_ray(blob_l.centroid_px, left, expected_left[2])
+    blobs_r = [b for b in find_blobs(prob_right, cfg.threshold, cfg.min_area_px)
+               if 1 / cfg.max_area_ratio <= b.area_px / blob_l.area_px <= cfg.max_area_ratio]
+    guess_right = project_points(transform_points(T_right_left, depth_guess[None]), right.intrinsics)[0]
+    blob_r = nearest_blob(blobs_r, guess_right)
+    if blob_r is None:
+        return None
+    plane, mask_l = None, blob_l.mask
+    plane_points_cache: dict[str, np.ndarray] = {}
+    if cfg.surface:
+        plane, mask_l, blob_r = _top_face(left, right, T_right_left, blob_l, blob_r, blobs_r, expected_left[2], cfg,
+                                          plane_points_cache)
+    # SGBM smears the disparity of a textureless face into its surroundings, which shifts a face
+    # rebuilt from the dense points by several millimetres; the silhouette's centre is unbiased.
+    use_face = cfg.top_face_centroid and mask_l is not blob_l.mask
+    c_l = _mask_centroid(mask_l) if use_face else blob_l.centroid_px
+    P_left, equation = _triangulate(c_l, blob_r.centroid_px, left, right, T_right_left)
+    if plane is not None:
+        P_left = _on_plane(c_l, left, plane, fallback=P_left)
+        # The surface where the cup lands, not the silhouette's highest face: a hat lying
+        # open side up is picked from its inner plate, below the rim.
+        plane = _local_patch(plane_points_cache.get("P"), c_l, left, P_left, cfg) or plane
+        P_left = _on_plane(c_l, left, plane, fallback=P_left)
+    R_base_left = left.T_base_camera[:3, :3]
+    normal = R_base_left @ plane.normal if plane is not None else np.array([0.0, 0.0, 1.0])
+    if normal[2] < np.cos(np.radians(cfg.max_tilt_deg)):
+        normal = np.array([0.0, 0.0, 1.0])
+    return StereoEstimate(
+        point_base_m=transform_points(left.T_base_camera, P_left[None])[0],
+        normal_base=normal / np.linalg.norm(normal),
+        yaw_base_rad=_yaw_base(blob_l, R_base_left),
+        depth_m=float(P_left[2]),
+        equation=equation,
+        centroid_left_px=c_l,
+        centroid_right_px=blob_r.centroid_px,
+        plane=plane,
+        blobs=(len(blobs_l), len(blobs_r)),
+    )
+
+
+def _depth_along_ray(uv: np.ndarray, frame: Frame, z_m: float) -> np.ndarray:
+    """Left-frame point on the pixel's ray at depth ``z_m``."""
+    return pixels_to_rays(uv[None], frame.intrinsics)[0] * z_m
+
+
+def _triangulate(c_l: np.ndarray, c_r: np.ndarray, left: Frame, right: Frame,
+                 T_right_left: np.ndarray) -> tuple[np.ndarray, str]:
+    """Left-frame point from the two raw centroids: eq (24) for a parallel pair, else eq (23)."""
+    il, ir = left.intrinsics, right.intrinsics
+    ul = undistort_pixels(c_l[None], il)[0]
+    ur = undistort_pixels(c_r[None], ir)[0]
+    # Both cameras are put on the left's focal length, as eq (24) assumes identical cameras.
+    X_l, Y_l = ul[0] - il.cx, ul[1] - il.cy
+    X_r, Y_r = (ur[0] - ir.cx) * il.fx / ir.fx, (ur[1] - ir.cy) * il.fy / ir.fy
+    R, t = T_right_left[:3, :3], T_right_left[:3, 3]
+    if is_parallel_pair(R, t):
+        return point_parallel(X_l, Y_l, X_r, il.fx, -t[0]), "eq24"
+    return point_general(X_l, Y_l, X_r, Y_r, il.fx, il.fx, R, t), "eq23"
+
+
+def _top_face(left: Frame, right: Frame, T_right_left: np.ndarray, blob_l: Blob, blob_r: Blob,
+              blobs_r: list[Blob], z_expected_m: float, cfg: StereoConfig, cache: dict):
+    """Plane of the silhouette's top face; the left mask cut to it; the right blob kept consistent."""
+    rect = rectify(left.intrinsics, right.intrinsics, T_right_left)
+    disp = disparity(rect, left.rgb, right.rgb, rect.f_px * rect.baseline_m / max(z_expected_m, 0.05))
+    mask_rect = rectified_mask(rect, blob_l.mask)
+    P = points_left(rect, disp, mask_rect)
+    cache["P"] = P
+    if len(P) < 30:
+        return None, blob_l.mask, blob_r
+    top = P[P[:, 2] < np.percentile(P[:, 2], 5) + cfg.top_band_m]
+    plane = fit_plane(top, np.random.default_rng(cfg.seed))
+    if plane is None:
+        return None, blob_l.mask, blob_r
+    # The top face's pixels in the raw left image: project its inlier points back.
+    near = P[np.abs((P - plane.point) @ plane.normal) < 2 * cfg.top_band_m / 3]
+    uv = np.round(project_points(near, left.intrinsics)).astype(int)
+    h, w = blob_l.mask.shape
+    ok = (uv[:, 0] >= 0) & (uv[:, 0] < w) & (uv[:, 1] >= 0) & (uv[:, 1] < h)
+    uv = uv[ok]
+    uv = uv[blob_l.mask[uv[:, 1], uv[:, 0]]]
+    if len(uv) < 30:
+        return plane, blob_l.mask, blob_r
+    # Disparity is dense only where the face has texture (mostly its edges): its convex hull
+    # recovers the whole face.
+    face = np.zeros(blob_l.mask.shape, np.uint8)
+    cv2.fillConvexPoly(face, cv2.convexHull(uv.astype(np.int32)), 1)
+    face = (face > 0) & blob_l.mask
+    if face.sum() < 0.15 * blob_l.area_px:
+        return plane, blob_l.mask, blob_r
+    return plane, face, blob_r
+
+
+def _local_patch(P: np.ndarray | None, uv: np.ndarray, frame: Frame, P_guess: np.ndarray,
+                 cfg: StereoConfig) -> PlaneFit | None:
+    """Plane of the dense points around the centre's ray (within ``patch_radius_m`` of it)."""
+    if P is None or len(P) < 30:
+        return None
+    ray = pixels_to_rays(uv[None], frame.intrinsics)[0]
+    ray /= np.linalg.norm(ray)
+    off_axis = np.linalg.norm(P - np.outer(P @ ray, ray), axis=1)
+    near = P[off_axis < cfg.patch_radius_m]
+    if len(near) < 30:
+        return None
+    # The nearest surface along the ray: drop points far behind the closest layer (a part beneath).
+    z = near @ ray
+    near = near[z < np.percentile(z, 10) + 0.01]
+    return fit_plane(near, np.random.default_rng(cfg.seed), tol_m=0.0015, min_points=20)
+
+
+def _mask_centroid(mask: np.ndarray) -> np.ndarray:
+    v, u = np.nonzero(mask)
+    return np.array([u.mean(), v.mean()])
+
+
+def _on_plane(uv: np.ndarray, frame: Frame, plane: PlaneFit, fallback: np.ndarray) -> np.ndarray:
+    """Where the pixel's ray meets the fitted plane (left frame); ``fallback`` when it misses."""
+    ray = pixels_to_rays(uv[None], frame.intrinsics)[0]
+    den = float(plane.normal @ ray)
+    if abs(den) < 1e-9:
+        return fallback
+    t = float(plane.normal @ plane.point) / den
+    return ray * t if t > 0 else fallback
+
+
+def _yaw_base(blob: Blob, R_base_left: np.ndarray) -> float | None:
+    if not blob.has_orientation:
+        return None
+    d = R_base_left @ np.array([np.cos(blob.angle_rad), np.sin(blob.angle_rad), 0.0])
+    return float(np.arctan2(d[1], d[0]))

@@ -1,0 +1,172 @@
+"""One :class:`TaskSpec` per model kind: what the shared training loop needs to know.
+
+A task says how to load its dataset (uint8 arrays in memory), which model to
+build, its loss, how to reduce outputs for evaluation, its metrics and which
+metric decides "best". New kinds (HOG/pose CNNs, a 5-class U-Net…) add a spec
+to :data:`TASKS`; the loop in :mod:`binpick.training.trainer` does not change.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+
+from binpick.errors import UnknownNameError
+from binpick.models.losses import alpha_from_areas, balanced_cross_entropy, mse_loss
+from binpick.training.config import TrainConfig
+from binpick.training.data import DatasetIndex, load_images, load_masks, load_points
+
+__all__ = ["TASKS", "TaskData", "TaskSpec", "get_task", "locator_metrics", "segmenter_metrics"]
+
+LossFn = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
+
+
+@dataclass(frozen=True, eq=False)
+class TaskData:
+    """A loaded dataset. ``images``: ``(N, H, W, 3)`` uint8; ``targets``: per-task array, first axis N;
+    ``extras``: values derived from the data that the loss or model needs (JSON-ready)."""
+
+    images: np.ndarray
+    targets: np.ndarray
+    extras: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """How to train one model kind.
+
+    Attributes:
+        kind: the name users type (``binpick train KIND``).
+        model_name: registry name of the network.
+        load: ``(index, config, train_idx) → TaskData``; ``train_idx`` lets data-derived
+            constants (e.g. α) come from the training split only.
+        model_kwargs: ``(data, config) → constructor kwargs``.
+        make_loss: ``(data) → loss(output, target)``.
+        target_tensor: numpy targets batch → tensor fed to the loss.
+        reduce_output: network output → what the metric needs (kept for the whole val split).
+        metrics: ``(reduced outputs, targets, config) → {name: value}``.
+        metric: the key of ``metrics`` that selects the best epoch and drives early stopping.
+        higher_is_better: direction of ``metric``.
+        flip: ``(x, y, hflip, vflip) → (x, y)`` for per-sample flip masks ``(B,)`` bool, or None.
+    """
+
+    kind: str
+    model_name: str
+    load: Callable[[DatasetIndex, TrainConfig, np.ndarray], TaskData]
+    model_kwargs: Callable[[TaskData, TrainConfig], dict[str, Any]]
+    make_loss: Callable[[TaskData], LossFn]
+    target_tensor: Callable[[np.ndarray], torch.Tensor]
+    reduce_output: Callable[[torch.Tensor], torch.Tensor]
+    metrics: Callable[[torch.Tensor, torch.Tensor, TrainConfig], dict[str, float]]
+    metric: str
+    higher_is_better: bool
+    flip: Callable[[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor], tuple[torch.Tensor, torch.Tensor]] | None
+
+
+def _sel(mask: torch.Tensor, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    return torch.where(mask.view(-1, *([1] * (a.dim() - 1))), a, b)
+
+
+# ----------------------------------------------------------------------------- locator (seed 000 §3.2)
+
+
+def _load_locator(index: DatasetIndex, config: TrainConfig, train_idx: np.ndarray) -> TaskData:
+    return TaskData(load_images(index, config.input_size), load_points(index))
+
+
+def _locator_flip(x, y, hflip, vflip):
+    # (m, n) = ((u + 0.5) / W, (v + 0.5) / H), so a flip maps m → 1 − m exactly (see synth.augment.flip_point)
+    x = _sel(hflip, x.flip(3), x)
+    x = _sel(vflip, x.flip(2), x)
+    y = y.clone()
+    y[:, 0] = torch.where(hflip, 1 - y[:, 0], y[:, 0])
+    y[:, 1] = torch.where(vflip, 1 - y[:, 1], y[:, 1])
+    return x, y
+
+
+def locator_metrics(pred: torch.Tensor, target: torch.Tensor, config: TrainConfig) -> dict[str, float]:
+    """Position errors of ``(N, 2)`` predictions: pixels of the ``input_size`` image and normalised units.
+
+    ``px_error``: mean Euclidean error (px); ``mae_px_x`` / ``mae_px_y``: mean absolute error per axis (px);
+    ``mae_norm``: mean absolute error of m and n (units of the image size); ``error_norm``: mean Euclidean
+    error in (m, n) units.
+    """
+    d = (pred - target).double()
+    scale = torch.tensor(config.input_size, dtype=torch.float64)
+    px = d * scale
+    return {"px_error": float(px.norm(dim=1).mean()), "mae_px_x": float(px[:, 0].abs().mean()),
+            "mae_px_y": float(px[:, 1].abs().mean()), "mae_norm": float(d.abs().mean()),
+            "error_norm": float(d.norm(dim=1).mean())}
+
+
+# ----------------------------------------------------------------------------- segmenter (seed 000 §3.3)
+
+
+def _load_segmenter(index: DatasetIndex, config: TrainConfig, train_idx: np.ndarray) -> TaskData:
+    masks = load_masks(index, config.input_size)
+    n_classes = max(index.n_classes, int(masks.max()) + 1)
+    # eq (18): w_obj·h_obj = the mean object area of a training image, w_back·h_back = the image area
+    obj_area = float((masks[train_idx] > 0).sum(axis=(1, 2)).mean())
+    image_area = float(masks.shape[1] * masks.shape[2])
+    extras = {"alpha": alpha_from_areas(obj_area, image_area), "n_classes": n_classes,
+              "mean_object_area_px": obj_area, "image_area_px": image_area}
+    return TaskData(load_images(index, config.input_size), masks, extras)
+
+
+def _segmenter_flip(x, y, hflip, vflip):
+    x = _sel(hflip, x.flip(3), x)
+    x = _sel(vflip, x.flip(2), x)
+    y = _sel(hflip, y.flip(2), y)
+    y = _sel(vflip, y.flip(1), y)
+    return x, y
+
+
+def segmenter_metrics(pred: torch.Tensor, target: torch.Tensor, config: TrainConfig) -> dict[str, float]:
+    """IoU of ``(N, H, W)`` predicted class ids against the targets, over the whole split.
+
+    ``foreground_iou``: object (any class ≥ 1) vs background; ``mean_iou``: mean over the classes present
+    in prediction or target; ``foreground_f1``: the paper's F1 (eq 27) of object pixels.
+    """
+    p, t = pred.long(), target.long()
+    pf, tf = p > 0, t > 0
+    inter, union = int((pf & tf).sum()), int((pf | tf).sum())
+    fp, fn = int((pf & ~tf).sum()), int((~pf & tf).sum())
+    n = int(max(p.max(), t.max())) + 1
+    ious = []
+    for c in range(n):
+        u = int(((p == c) | (t == c)).sum())
+        if u:
+            ious.append(int(((p == c) & (t == c)).sum()) / u)
+    return {"foreground_iou": inter / union if union else 1.0, "mean_iou": float(np.mean(ious)),
+            "foreground_f1": 2 * inter / (2 * inter + fp + fn) if (inter + fp + fn) else 1.0}
+
+
+TASKS: dict[str, TaskSpec] = {
+    "locator": TaskSpec(
+        kind="locator", model_name="locator", load=_load_locator,
+        model_kwargs=lambda data, cfg: {"input_size": cfg.input_size[0]},
+        make_loss=lambda data: mse_loss,
+        target_tensor=lambda y: torch.from_numpy(y),
+        reduce_output=lambda out: out,
+        metrics=locator_metrics, metric="px_error", higher_is_better=False, flip=_locator_flip,
+    ),
+    "segmenter": TaskSpec(
+        kind="segmenter", model_name="segmenter", load=_load_segmenter,
+        model_kwargs=lambda data, cfg: {"n_classes": int(data.extras["n_classes"])},
+        make_loss=lambda data: (lambda out, y, a=float(data.extras["alpha"]): balanced_cross_entropy(out, y, a)),
+        target_tensor=lambda y: torch.from_numpy(y).long(),
+        reduce_output=lambda out: out.argmax(1).to(torch.uint8),
+        metrics=segmenter_metrics, metric="foreground_iou", higher_is_better=True, flip=_segmenter_flip,
+    ),
+}
+
+
+def get_task(kind: str) -> TaskSpec:
+    """The :class:`TaskSpec` of ``kind``; :class:`UnknownNameError` lists the valid kinds."""
+    if kind not in TASKS:
+        raise UnknownNameError("model kind", kind, TASKS)
+    return TASKS[kind]
