@@ -33,7 +33,10 @@ def test_the_session_shoots_eight_backgrounds_per_camera_and_the_interferents(ph
     assert names == ("strong", "weak", "mixed", "varied_01", "varied_02", "varied_03", "varied_04", "varied_05")
     means = []
     for cam in CAMERAS:
-        assert sorted(p.stem for p in (photos / "backgrounds" / cam).glob("*.png")) == sorted(names)
+        stems = [p.stem for p in (photos / "backgrounds" / cam).glob("*.png")]
+        assert sorted(s for s in stems if "@" not in s) == sorted(names)
+        # the wrist pair also shoots every light from 4 poses towards the bin's corners
+        assert len(stems) == (8 if cam == "overhead" else 8 * 5)
     for name in names:
         means.append(cv2.imread(str(photos / "backgrounds/overhead" / f"{name}.png")).mean())
     assert len({round(v, 1) for v in means}) == 8  # eight different lights

@@ -64,12 +64,13 @@ class TwoLevelBenchConfig:
     pick_episodes: int = 12
     pick_parts: int = 9  # parts per bin: 12 × 9 = 108 attempts at least
     seed: int = 1000  # scenes are seeded from here; the models from the onboarding seed
+    other_variant_epochs: int | None = None  # locator epochs for the variants other than the recipe's (quick)
     onboarding: OnboardingConfig = field(default_factory=OnboardingConfig)
     recipe: TwoLevelRecipeConfig = field(default_factory=TwoLevelRecipeConfig)
 
     @classmethod
     def quick(cls) -> TwoLevelBenchConfig:
-        return cls(table1_trials=6, f1_images=4, pick_episodes=2, pick_parts=6)
+        return cls(table1_trials=6, f1_images=4, pick_episodes=2, pick_parts=6, other_variant_epochs=8)
 
 
 def pixel_f1(pred: np.ndarray, truth: np.ndarray) -> float:
@@ -83,7 +84,7 @@ def run_two_level_bench(cfg: TwoLevelBenchConfig, say: Say = lambda _m: None) ->
     """Every experiment; the JSON the bars read (``table1``, ``position_error_mm``, ``f1``, ``picks``)."""
     t0 = time.perf_counter()
     base_cell = SimCellConfig(parts=(cfg.part,), n_parts=1, seed=cfg.seed)
-    models = {v: onboard(base_cell, cfg.onboarding, say, locator_variant=v) for v in cfg.variants}
+    models = {v: onboard(base_cell, _onboarding_for(cfg, v), say, locator_variant=v) for v in cfg.variants}
     say("table 1 and fig 9: first-level trials")
     table1, errors = _table1(cfg, base_cell, models, say)
     say("fig 11: second-level F1")
@@ -95,6 +96,14 @@ def run_two_level_bench(cfg: TwoLevelBenchConfig, say: Say = lambda _m: None) ->
         "config": _plain(dataclasses.asdict(cfg)), "seconds": time.perf_counter() - t0,
         "models": {v: str(m.locator) for v, m in models.items()},
     }
+
+
+def _onboarding_for(cfg: TwoLevelBenchConfig, variant: str) -> OnboardingConfig:
+    """The recipe's own onboarding for its variant; in quick mode, shorter locator training for the others."""
+    if variant == cfg.onboarding.variant or cfg.other_variant_epochs is None:
+        return cfg.onboarding
+    locator = dataclasses.replace(cfg.onboarding.locator, epochs=cfg.other_variant_epochs)
+    return dataclasses.replace(cfg.onboarding, locator=locator)
 
 
 def _table1(cfg: TwoLevelBenchConfig, base: SimCellConfig, models: dict[str, ModelSet], say: Say):

@@ -10,6 +10,7 @@ retract and restart the first level with that spot masked out.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -40,7 +41,8 @@ class TwoLevelConfig:
     still_timeout_s: float = 5.0
     servo_tol_m: float = 0.003  # lateral error under which the part counts as centred
     max_iterations: int = 8  # servo iterations per attempt (seed 000: mean 3.5, max 8)
-    max_relocations: int = 3  # first-level restarts per cycle when the pair sees no part
+    max_relocations: int = 4  # first-level restarts per cycle when the pair sees no part
+    repeat_radius_m: float = 0.03  # a fix this close to one already tried counts as the same spot
     suppress_radius_m: float = 0.035
     suppress_cycles: int = 4  # how long a failed spot stays masked
     move_speed_m_s: float = 0.6
@@ -78,6 +80,8 @@ class TwoLevelController:
         """Locate, servo and pick one part."""
         self._age_suppressed()
         relocations, fix, t_first = 0, None, 0.0
+        tried: list[np.ndarray] = []
+        scan = iter(self.scan_points())
         while relocations <= self.cfg.max_relocations:
             t0 = time.perf_counter()
             fix = self.first_level()
@@ -85,6 +89,14 @@ class TwoLevelController:
             if fix is None:
                 return CycleResult(False, False, "not_found: the first level found no motionless part",
                                    0, relocations, None, None, t_first, ())
+            if any(np.linalg.norm(fix.point_base_m[:2] - t) < self.cfg.repeat_radius_m for t in tried):
+                # The CFN's single output keeps landing where the pair saw nothing (between
+                # parts, off the bin): look with the pair itself, over the bin in turn.
+                xy = next(scan, None)
+                if xy is None:
+                    break
+                fix = dataclasses.replace(fix, point_base_m=np.r_[xy, self.cfg.plane_z_m], source="scan")
+            tried.append(fix.point_base_m[:2])
             est, iterations, errors = self.second_level(fix)
             if est is not None:
                 return self._pick(fix, est, iterations, relocations, t_first, errors)
@@ -93,6 +105,14 @@ class TwoLevelController:
             self._retract()
         return CycleResult(False, False, "not_in_view: the wrist pair saw no part at the first level's fixes",
                            0, relocations, fix, None, t_first, ())
+
+    def scan_points(self) -> list[np.ndarray]:
+        """Centres of a 2 × 2 grid over the bin: where the wrist pair looks when the CFN cannot help."""
+        box = self._bin_box()
+        if box is None:
+            return []
+        lo, hi = np.asarray(box.lo[:2]), np.asarray(box.hi[:2])
+        return [lo + (hi - lo) * np.array(f) for f in ((0.25, 0.25), (0.75, 0.25), (0.75, 0.75), (0.25, 0.75))]
 
     def first_level(self) -> OverheadFix | None:
         """The overhead fix once it has been motionless for the configured window, or None on timeout."""
@@ -105,6 +125,7 @@ class TwoLevelController:
             fix = locate_on_plane(self.cell.capture("overhead"), self.locate, cfg.plane_z_m,
                                   [s for s, _ in self._suppressed], self.background)
             if fix is not None:
+                fix = self._inside_bin(fix)
                 track.append((fix.stamp_s, fix.point_base_m[:2]))
                 if is_motionless(track, cfg.still_window_s, cfg.still_tol_m):
                     return fix
@@ -131,6 +152,19 @@ class TwoLevelController:
         return est, cfg.max_iterations, tuple(errors)
 
     # --------------------------------------------------------------- helpers
+    def _bin_box(self):
+        """The bin's interior (the workspace zone named ``bin``), or None if the cell has none."""
+        return next((box for name, box in self.cell.workspace.low_zones if name == "bin"), None)
+
+    def _inside_bin(self, fix: OverheadFix) -> OverheadFix:
+        """The fix moved to the nearest point inside the bin: parts lie nowhere else."""
+        box = self._bin_box()
+        if box is None:
+            return fix
+        xy = np.clip(fix.point_base_m[:2], np.asarray(box.lo[:2]), np.asarray(box.hi[:2]))
+        return fix if np.allclose(xy, fix.point_base_m[:2]) else dataclasses.replace(
+            fix, point_base_m=np.r_[xy, fix.point_base_m[2]])
+
     def _stereo(self, target: np.ndarray) -> StereoEstimate | None:
         left, right = self.cell.capture("wrist_left"), self.cell.capture("wrist_right")
         axis_point = self.cell.tool_pose()[:3, 3] - np.array([0.0, 0.0, self.cfg.standard_height_m])

@@ -35,6 +35,7 @@ class OverheadFix:
     mn: tuple[float, float]
     pixel: np.ndarray  # (2,) raw overhead pixel
     stamp_s: float
+    source: str = "cfn"  # "cfn", or "scan" when the controller looked elsewhere
 
 
 def locate_on_plane(frame: Frame, locate: Locate, plane_z_m: float,

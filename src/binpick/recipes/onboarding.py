@@ -23,6 +23,7 @@ from binpick import __version__
 from binpick.atomic_io import write_json_atomic
 from binpick.cell.sim.config import SimCellConfig
 from binpick.geometry.camera import CameraIntrinsics
+from binpick.synth.config import AugmentConfig
 from binpick.synth.from_photos import synthesize_from_photos
 from binpick.training.config import TrainConfig, default_train_config
 
@@ -42,6 +43,13 @@ class OnboardingConfig:
     variant: str = "D"
     level1_samples: int = 2400  # the paper's series 1 size, spread over every background (keep fraction p)
     level2_samples: int = 600  # the paper's series 2 size
+    # Photometric and flip augmentation of both datasets: the cell's random light is often darker
+    # or warmer than any background photo.
+    augment: AugmentConfig = field(default_factory=lambda: AugmentConfig(
+        p_brightness=0.5, brightness=(-0.25, 0.1), p_contrast=0.5, contrast=(0.6, 1.3), p_gamma=0.5,
+        gamma=(0.8, 1.8), p_channel_shuffle=0.1, p_noise=0.3, p_blur=0.3, p_hflip=0.5, p_vflip=0.5))
+    level2_extra_parts: tuple[int, int] = (0, 3)  # more parts around the pasted one: clutter, all labelled
+    wrist_positions: int = 5  # wrist backgrounds per light (bin centre, then towards its corners)
     locator: TrainConfig = field(default_factory=lambda: default_train_config("locator"))
     segmenter: TrainConfig = field(default_factory=lambda: default_train_config("segmenter"))
     seed: int = 0
@@ -85,13 +93,16 @@ def photos_key(cell_cfg: SimCellConfig, cfg: OnboardingConfig) -> str:
     cell = cell_cfg.to_dict()
     return _digest({"version": __version__, "parts": [_part_identity(p) for p in cell_cfg.parts],
                     "cameras": cell["cameras"], "bin": cell["bin"], "tool": cell["tool"],
-                    "photos": [cfg.lights, cfg.backgrounds, cfg.board_views, cfg.part_poses, cfg.seed]})
+                    "photos": [cfg.lights, cfg.backgrounds, cfg.board_views, cfg.part_poses, cfg.wrist_positions,
+                               cfg.seed]})
 
 
 def model_key(kind: str, cfg: OnboardingConfig, variant: str) -> str:
     """Hex digest of what one model depends on beyond the photos."""
     samples = cfg.level1_samples if kind == "locator" else cfg.level2_samples
-    return _digest({"kind": kind, "variant": variant, "samples": samples, "seed": cfg.seed,
+    synth = {"augment": dataclasses.asdict(cfg.augment),
+             "extra_parts": cfg.level2_extra_parts if kind == "segmenter" else None}
+    return _digest({"kind": kind, "variant": variant, "samples": samples, "seed": cfg.seed, "synth": synth,
                     "train": _plain(dataclasses.asdict(getattr(cfg, kind)))})
 
 
@@ -127,8 +138,9 @@ def onboard(cell_cfg: SimCellConfig, cfg: OnboardingConfig, say: Say = lambda _m
         if (model_dir.parent / "done.json").is_file():
             continue
         say(f"synthesising the level-{level} dataset (variant {variant})")
+        extra = {"extra_parts": cfg.level2_extra_parts} if level == 2 else {}
         synthesize_from_photos(ms.photos, model_dir.parent / "dataset", level, camera, variant, cfg.seed,
-                               n_samples, workers, say)
+                               n_samples, workers, say, augment=cfg.augment, **extra)
         say(f"training the {kind}")
         from binpick.training.trainer import train_model
 
@@ -145,7 +157,8 @@ def _photos(ms: ModelSet, cell_cfg: SimCellConfig, cfg: OnboardingConfig, say: S
     from binpick.cell.sim.photo_session import PhotoSessionConfig, shoot_photos
 
     session = PhotoSessionConfig(lights=cfg.lights, parts=cell_cfg.parts, board_views=cfg.board_views,
-                                 seed=cfg.seed, backgrounds=cfg.backgrounds, part_poses=cfg.part_poses)
+                                 seed=cfg.seed, backgrounds=cfg.backgrounds, part_poses=cfg.part_poses,
+                                 wrist_positions=cfg.wrist_positions)
     shoot_photos(ms.photos, session, dataclasses.replace(cell_cfg, contamination=False),
                  progress=lambda m: say(f"photos: {m}"))
 

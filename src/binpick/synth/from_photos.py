@@ -14,13 +14,14 @@ __all__ = ["synthesize_from_photos"]
 
 def synthesize_from_photos(photos: Path, out: Path, level: int, camera: CameraIntrinsics | None, variant: str,
                            seed: int, n_samples: int | None = None, workers: int | None = None,
-                           say: Callable[[str], None] = lambda _m: None):
+                           say: Callable[[str], None] = lambda _m: None, **overrides):
     """``binpick synth`` as a function: the photo folder → a level-1 or level-2 dataset (resumable).
 
     Returns the :class:`~binpick.synth.dataset.SynthesisReport` and the loaded inputs.
 
     ``n_samples`` sets the keep fraction p so that about that many combinations are kept,
-    drawn over every background and part (None: the variant's own p).
+    drawn over every background and part (None: the variant's own p). ``overrides`` are
+    :class:`~binpick.synth.config.SynthConfig` fields (e.g. ``augment``, ``extra_parts``).
     """
     from binpick.synth import synthesize
     from binpick.synth.photo_folder import load_photo_folder
@@ -28,7 +29,7 @@ def synthesize_from_photos(photos: Path, out: Path, level: int, camera: CameraIn
     inputs = load_photo_folder(photos, level, camera, variant=variant)
     for w in inputs.warnings:
         say(f"warning: {w}")
-    config = inputs.config(level, seed=seed)
+    config = inputs.config(level, seed=seed, **overrides)
     if n_samples is not None:
         n_total = len(inputs.backgrounds) * len(inputs.parts) * config.n_theta * config.n_x * config.n_y
         config = dataclasses.replace(config, keep_fraction=min(1.0, n_samples / n_total))

@@ -117,6 +117,17 @@ def select_backgrounds(paths: Sequence[Path], variant: DatasetVariant) -> tuple[
     rest by name, at most ``n_backgrounds``; fewer than that is a warning.
     """
     paths = sorted(Path(p) for p in paths)
+    # ``<light>@<where>.png`` is the same light from another camera pose: it goes with ``<light>.png``.
+    by_light: dict[str, list[Path]] = {}
+    for p in paths:
+        by_light.setdefault(p.stem.split("@")[0], []).append(p)
+    heads = sorted((Path(ps[0]).with_name(f"{light}.png") for light, ps in by_light.items()))
+    chosen_heads, warnings = _select_lights(heads, variant)
+    chosen = tuple(p for h in chosen_heads for p in by_light[h.stem])
+    return chosen, warnings
+
+
+def _select_lights(paths: list[Path], variant: DatasetVariant) -> tuple[tuple[Path, ...], list[str]]:
     warnings: list[str] = []
     if not paths:
         return (), warnings

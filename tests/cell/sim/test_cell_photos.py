@@ -9,8 +9,11 @@ from binpick.cell.sim.photo_session import PhotoSessionConfig, shoot_photos
 
 
 def test_photo_session_writes_backgrounds_parts_and_board_views(tmp_path):
-    m = shoot_photos(tmp_path, PhotoSessionConfig(lights=("strong", "weak"), parts=("cube",), board_views=3))
-    assert len(m["files"]["backgrounds"]) == 2 * 3 and len(m["files"]["parts"]) == 2 * 3
+    m = shoot_photos(tmp_path, PhotoSessionConfig(lights=("strong", "weak"), parts=("cube",), board_views=3,
+                                                  part_poses=2))
+    # 3 cameras × 2 lights; parts: × 2 poses (flat, then dropped)
+    assert len(m["files"]["backgrounds"]) == 2 * 3 and len(m["files"]["parts"]) == 2 * 3 * 2
+    assert (tmp_path / "parts/cube/pose1/overhead_weak.png").is_file()
     for f in m["files"]["backgrounds"] + m["files"]["parts"] + m["files"]["calibration"]:
         assert (tmp_path / f).is_file()
     bg = cv2.imread(str(tmp_path / "backgrounds/overhead/strong.png"))

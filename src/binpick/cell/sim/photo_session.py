@@ -57,6 +57,7 @@ class PhotoSessionConfig:
     interferent_parts: int = 2  # other built-in parts photographed as interferents
     clutter: int = 3  # procedural clutter objects photographed as interferents (at most 3)
     part_poses: int = 3  # photos per part: lying flat, then dropped in seeded random orientations
+    wrist_positions: int = 5  # wrist backgrounds per light: over the bin centre, then towards its corners
 
     def __post_init__(self) -> None:
         if not self.lights:
@@ -155,8 +156,24 @@ def _shoot_more_backgrounds(out_dir: Path, cfg: PhotoSessionConfig, base: SimCel
         _apply_background_light(cell, name, i, cfg.seed)
         for cam in BACKGROUND_CAMERAS[1:]:
             written.append(_save(folder / cam / f"{name}.png", cell.capture(cam).rgb))
+    # The wrist pair also looks from over the bin's corners (walls, floor and arm in view), where the
+    # servo starts when the first level is off; each light is shot there too.
+    all_names = (*cfg.lights, *names)
+    for k, offset in enumerate(_wrist_offsets(cell, cfg.wrist_positions), start=1):
+        cell.move_tool(_wrist_photo_pose(cell, cfg, offset))
+        for i, name in enumerate(all_names):
+            _apply_background_light(cell, name, i - len(cfg.lights) if name in names else 0, cfg.seed)
+            for cam in BACKGROUND_CAMERAS[1:]:
+                written.append(_save(folder / cam / f"{name}@pos{k}.png", cell.capture(cam).rgb))
     cell.home()
     return written, lights
+
+
+def _wrist_offsets(cell: SimCell, n: int) -> list[np.ndarray]:
+    """Up to ``n - 1`` wrist photo offsets from the bin centre: towards its four corners."""
+    half = np.asarray(cell.config.bin.inner_size_m) / 2
+    corners = [np.array(c) * half * 0.55 for c in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
+    return corners[: max(n - 1, 0)]
 
 
 def _shoot_interferents(out_dir: Path, cfg: PhotoSessionConfig, base: SimCellConfig,
@@ -246,9 +263,10 @@ def _resting_orientations(n: int, seed: int) -> list[np.ndarray | None]:
     return out
 
 
-def _wrist_photo_pose(cell: SimCell, cfg: PhotoSessionConfig) -> np.ndarray:
+def _wrist_photo_pose(cell: SimCell, cfg: PhotoSessionConfig, offset_xy_m: np.ndarray | None = None) -> np.ndarray:
     grasp_z = cell.config.bin.floor_thickness_m
-    return make_T(R_TOOL_DOWN, np.r_[cell.config.bin.center_xy_m, grasp_z + cfg.wrist_height_m])
+    xy = np.asarray(cell.config.bin.center_xy_m) + (0.0 if offset_xy_m is None else offset_xy_m)
+    return make_T(R_TOOL_DOWN, np.r_[xy, grasp_z + cfg.wrist_height_m])
 
 
 def _shoot_scene(cell: SimCell, folder: Path, pattern: str, cfg: PhotoSessionConfig) -> list[str]:
