@@ -38,7 +38,7 @@ def test_more_part_poses_are_more_cutouts_of_the_same_class(tmp_path):
     shoot_photos(tmp_path, PhotoSessionConfig(lights=("strong",), parts=("cuboid",), board_views=3, backgrounds=1,
                                               interferent_parts=0, clutter=0, part_poses=2))
     inputs = load_photo_folder(tmp_path, 1, None)
-    assert [p.name for p in inputs.parts] == ["cuboid", "cuboid/pose1"]
+    assert [p.name for p in inputs.parts] == ["cuboid", "cuboid/pose1/overhead_strong"]
     assert {p.class_id for p in inputs.parts} == {1}
     # the dropped cuboid shows another face or angle: its cut-out differs from the flat one
     assert inputs.parts[0].image.shape != inputs.parts[1].image.shape or \

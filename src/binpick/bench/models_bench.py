@@ -9,14 +9,14 @@ exported to ONNX in a temporary folder and run through
 from __future__ import annotations
 
 import platform
-import statistics
 import tempfile
-import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from binpick.bench.timing import median_ms
 
 __all__ = ["bench_models", "working_input_shape"]
 
@@ -37,15 +37,6 @@ def _model_kwargs(name: str, shape: tuple[int, int, int]) -> dict[str, Any]:
     return {"input_size": shape[1]} if name == "locator" else {}
 
 
-def _median_ms(fn: Callable[[], object], repeats: int, warmup: int) -> float:
-    for _ in range(warmup):  # first runs allocate and pick kernels
-        fn()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return 1e3 * statistics.median(times)
 
 
 def bench_models(repeats: int = 300, warmup: int = 30,
@@ -76,7 +67,7 @@ def bench_models(repeats: int = 300, warmup: int = 30,
             export_onnx(model, Path(tmp) / ONNX_FILE, shape)
             for threads, key in ((1, "ms_1thread"), (2, "ms_2threads")):
                 pred = Predictor.load(Path(tmp), threads=threads, backend="onnx")
-                row[key] = _median_ms(lambda p=pred, x=x: p(x), repeats, warmup)
+                row[key] = median_ms(lambda p=pred, x=x: p(x), repeats, warmup)
         out[name] = row
     out["_meta"] = {"repeats": repeats, "warmup": warmup, "batch": 1, "backend": "onnxruntime",
                     "onnxruntime": _ort_version(), "machine": platform.processor() or platform.machine(),

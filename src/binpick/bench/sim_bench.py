@@ -5,25 +5,14 @@ from __future__ import annotations
 import platform
 import statistics
 import time
-from collections.abc import Callable
 
 import mujoco
 import numpy as np
 
+from binpick.bench.timing import median_ms
 from binpick.cell.sim.cell import SimCell
 from binpick.cell.sim.config import SimCellConfig
 from binpick.geometry.transforms import R_TOOL_DOWN, make_T
-
-
-
-def _median_ms(fn: Callable[[], object], repeats: int) -> float:
-    fn()  # warm-up: first renders allocate GL buffers
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return 1e3 * statistics.median(times)
 
 
 def physics_steps_per_s(cell: SimCell, steps: int, sleep: bool) -> float:
@@ -49,9 +38,9 @@ def render_ms(cell: SimCell, repeats: int) -> dict[str, dict[str, float]]:
     out = {}
     for cam in cell.camera_names:
         out[cam] = {
-            "rgb_ms": _median_ms(lambda c=cam: cell.rig.rgb(cell.data, c), repeats),
-            "depth_ms": _median_ms(lambda c=cam: cell.rig.depth_m(cell.data, c), repeats),
-            "segmentation_ms": _median_ms(lambda c=cam: cell.rig.instances(cell.data, c), repeats),
+            "rgb_ms": median_ms(lambda c=cam: cell.rig.rgb(cell.data, c), repeats),
+            "depth_ms": median_ms(lambda c=cam: cell.rig.depth_m(cell.data, c), repeats),
+            "segmentation_ms": median_ms(lambda c=cam: cell.rig.instances(cell.data, c), repeats),
         }
     return out
 

@@ -14,19 +14,21 @@ __all__ = ["synthesize_from_photos"]
 
 def synthesize_from_photos(photos: Path, out: Path, level: int, camera: CameraIntrinsics | None, variant: str,
                            seed: int, n_samples: int | None = None, workers: int | None = None,
-                           say: Callable[[str], None] = lambda _m: None, **overrides):
+                           say: Callable[[str], None] = lambda _m: None, all_part_lights: bool = False,
+                           **overrides):
     """``binpick synth`` as a function: the photo folder → a level-1 or level-2 dataset (resumable).
 
     Returns the :class:`~binpick.synth.dataset.SynthesisReport` and the loaded inputs.
 
     ``n_samples`` sets the keep fraction p so that about that many combinations are kept,
     drawn over every background and part (None: the variant's own p). ``overrides`` are
-    :class:`~binpick.synth.config.SynthConfig` fields (e.g. ``augment``, ``extra_parts``).
+    :class:`~binpick.synth.config.SynthConfig` fields (e.g. ``augment``, ``extra_parts``);
+    ``all_part_lights`` cuts each part out of its photos under every light, not one.
     """
     from binpick.synth import synthesize
     from binpick.synth.photo_folder import load_photo_folder
 
-    inputs = load_photo_folder(photos, level, camera, variant=variant)
+    inputs = load_photo_folder(photos, level, camera, variant=variant, all_part_lights=all_part_lights)
     for w in inputs.warnings:
         say(f"warning: {w}")
     config = inputs.config(level, seed=seed, **overrides)

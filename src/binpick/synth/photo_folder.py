@@ -71,7 +71,7 @@ class SynthInputs:
 
 
 def load_photo_folder(photos: Path, level: int, calibration: CameraIntrinsics | None,
-                      variant: str | None = None) -> SynthInputs:
+                      variant: str | None = None, all_part_lights: bool = False) -> SynthInputs:
     """Backgrounds, cut-outs with metric sizes, and the view size for synthesis ``level``.
 
     ``variant`` (``"A"``–``"D"``) selects backgrounds and interferents as the
@@ -102,12 +102,18 @@ def load_photo_folder(photos: Path, level: int, calibration: CameraIntrinsics | 
         if shot is None:
             raise DatasetError(f"no {cut_camera}_<light>.png photo in {d}; shoot one from the background's pose")
         # Further photos of the same part lying on other faces (parts/<part>/pose*/): one more
-        # cut-out each, with the same class.
-        poses = [s for s in (_pick_shot(p, cut_camera, prefer) for p in sorted(d.glob("pose*")) if p.is_dir()) if s]
-        for k, photo in enumerate([shot, *poses]):
+        # cut-out each, with the same class. ``all_part_lights`` takes the part under every light it
+        # was shot in as well: a part lit like a bright photo looks wrong on a dark bin.
+        folders = [d, *sorted(p for p in d.glob("pose*") if p.is_dir())]
+        if all_part_lights:
+            shots = [s for f in folders for s in sorted(f.glob(f"{cut_camera}_*.png"))]
+        else:
+            shots = [s for s in (_pick_shot(f, cut_camera, prefer) for f in folders) if s]
+        shots = [shot, *[s for s in shots if s != shot]]
+        for k, photo in enumerate(shots):
             rgba = _cut(photos, photo, cut_camera)
             parts.append(PartSpec(rgba, class_id, (rgba.shape[1] * m_per_px[0], rgba.shape[0] * m_per_px[1]),
-                                  d.name if k == 0 else f"{d.name}/{photo.parent.name}"))
+                                  d.name if k == 0 else f"{d.name}/{photo.relative_to(d).with_suffix('')}"))
         names[class_id] = d.name
     if not parts:
         raise DatasetError(f"no part photos under {photos}/parts/<part>/; shoot them with `binpick photos`")
