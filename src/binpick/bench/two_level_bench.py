@@ -112,9 +112,11 @@ def _table1(cfg: TwoLevelBenchConfig, base: SimCellConfig, models: dict[str, Mod
     for c_i, (cond, (light, cntm)) in enumerate(CONDITIONS.items()):
         cell = SimCell(dataclasses.replace(base, light=light, contamination=cntm, seed=cfg.seed + 100 * c_i))
         controllers = {v: build_controller(cell, m, cfg.recipe) for v, m in models.items()}
+        rng = np.random.default_rng([cfg.seed, c_i])
         for trial in range(cfg.table1_trials):
             if trial:
                 cell.reset(cfg.seed + 100 * c_i + trial)
+            _place_randomly(cell, rng)
             centre = next(iter(part_centres(cell).values()))
             for v, ctl in controllers.items():
                 fix = ctl.first_level()
@@ -128,6 +130,14 @@ def _table1(cfg: TwoLevelBenchConfig, base: SimCellConfig, models: dict[str, Mod
     errors = {v: {"x": float(np.mean([e[0] for e in es])), "y": float(np.mean([e[1] for e in es])),
                   "n": len(es)} for v, es in errs.items() if es}
     return table1, errors
+
+
+def _place_randomly(cell: SimCell, rng: np.random.Generator, margin_m: float = 0.06) -> None:
+    """The bin's one part laid flat at a uniform random position and heading (seed 000: "randomly placed")."""
+    b = cell.config.bin
+    half = np.asarray(b.inner_size_m) / 2 - margin_m
+    xy = np.asarray(b.center_xy_m) + rng.uniform(-1, 1, 2) * half
+    cell.place_part(1, (float(xy[0]), float(xy[1])), float(rng.uniform(0, 2 * np.pi)))
 
 
 def _in_both_wrist_views(cell: SimCell) -> bool:
@@ -144,9 +154,11 @@ def _f1(cfg: TwoLevelBenchConfig, base: SimCellConfig, models: ModelSet) -> dict
     ctl = build_controller(cell, models, cfg.recipe)
     h = cfg.recipe.controller.standard_height_m
     scores: dict[str, list[float]] = {c: [] for c in F1_CONDITIONS}
+    rng = np.random.default_rng([cfg.seed, 7000])
     for i in range(cfg.f1_images):
         if i:
             cell.reset(cfg.seed + 7000 + i)
+        _place_randomly(cell, rng, margin_m=0.12)
         centre = next(iter(part_centres(cell).values()))
         top_z = cell.part_surface_points(1)[:, 2].max()
         for cond, (axis, deg, dz) in F1_CONDITIONS.items():

@@ -48,7 +48,9 @@ class OnboardingConfig:
     augment: AugmentConfig = field(default_factory=lambda: AugmentConfig(
         p_brightness=0.5, brightness=(-0.25, 0.1), p_contrast=0.5, contrast=(0.6, 1.3), p_gamma=0.5,
         gamma=(0.8, 1.8), p_channel_shuffle=0.1, p_noise=0.3, p_blur=0.3, p_hflip=0.5, p_vflip=0.5))
-    all_part_lights: bool = True  # cut each part out under every photographed light (weak-light scenes)
+    # Also cut each part out under every photographed light (its mask from the strong-light photo).
+    # Off: measured on cuboids it made the CFN worse in strong light and no better in weak light.
+    all_part_lights: bool = False
     level2_extra_parts: tuple[int, int] = (0, 3)  # more parts around the pasted one: clutter, all labelled
     wrist_positions: int = 5  # wrist backgrounds per light (bin centre, then towards its corners)
     locator: TrainConfig = field(default_factory=lambda: default_train_config("locator"))

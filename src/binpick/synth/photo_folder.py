@@ -32,7 +32,7 @@ import numpy as np
 from binpick.errors import DatasetError, ImageError
 from binpick.geometry.camera import CameraIntrinsics
 from binpick.synth.inputs import InterferentSpec, PartSpec
-from binpick.synth.roi import extract_roi
+from binpick.synth.roi import cutout_from_mask, extract_roi, segment_part
 from binpick.synth.variants import get_variant, select_backgrounds
 
 # Level 2 pastes on the left camera's background only, so the defaults give the paper's
@@ -111,7 +111,8 @@ def load_photo_folder(photos: Path, level: int, calibration: CameraIntrinsics | 
             shots = [s for s in (_pick_shot(f, cut_camera, prefer) for f in folders) if s]
         shots = [shot, *[s for s in shots if s != shot]]
         for k, photo in enumerate(shots):
-            rgba = _cut(photos, photo, cut_camera)
+            best_lit = _pick_shot(photo.parent, cut_camera, ("strong",)) if all_part_lights else None
+            rgba = _cut(photos, photo, cut_camera, None if best_lit in (None, photo) else best_lit)
             parts.append(PartSpec(rgba, class_id, (rgba.shape[1] * m_per_px[0], rgba.shape[0] * m_per_px[1]),
                                   d.name if k == 0 else f"{d.name}/{photo.relative_to(d).with_suffix('')}"))
         names[class_id] = d.name
@@ -138,13 +139,19 @@ def _pick_shot(folder: Path, camera: str, prefer: tuple[str, ...]) -> Path | Non
     return shots[0] if shots else None
 
 
-def _cut(photos: Path, shot: Path, camera: str) -> np.ndarray:
-    light = shot.stem[len(camera) + 1 :]
+def _cut(photos: Path, shot: Path, camera: str, mask_from: Path | None = None) -> np.ndarray:
+    """The part cut out of ``shot``; with ``mask_from``, its mask comes from that photo of the same scene
+    (a part in weak light barely differs from its background, the same part in strong light does)."""
+    source = mask_from or shot
+    light = source.stem[len(camera) + 1 :]
     bg = photos / "backgrounds" / camera / f"{light}.png"
     if not bg.is_file():
-        raise DatasetError(f"{shot} has no matching background {bg}: shoot the empty bin under the {light!r} "
+        raise DatasetError(f"{source} has no matching background {bg}: shoot the empty bin under the {light!r} "
                            "light from the same pose")
-    return extract_roi(_read_rgb(shot), _read_rgb(bg))
+    if mask_from is None:
+        return extract_roi(_read_rgb(shot), _read_rgb(bg))
+    mask = segment_part(_read_rgb(source), _read_rgb(bg))
+    return cutout_from_mask(_read_rgb(shot), mask)
 
 
 def _load_interferents(photos: Path, camera: str, prefer: tuple[str, ...],
