@@ -48,11 +48,12 @@ class OnboardingConfig:
     augment: AugmentConfig = field(default_factory=lambda: AugmentConfig(
         p_brightness=0.5, brightness=(-0.25, 0.1), p_contrast=0.5, contrast=(0.6, 1.3), p_gamma=0.5,
         gamma=(0.8, 1.8), p_channel_shuffle=0.1, p_noise=0.3, p_blur=0.3, p_hflip=0.5, p_vflip=0.5))
-    # Also cut each part out under every photographed light (its mask from the strong-light photo).
-    # Off: measured on cuboids it made the CFN worse in strong light and no better in weak light.
-    all_part_lights: bool = False
+    # The wrist dataset also cuts each part out under every photographed light (its mask from the
+    # strong-light photo), so that dim parts are segmented in weak light. Not the overhead one:
+    # measured on cuboids, it made the CFN worse in strong light and no better in weak light.
+    all_part_lights: bool = True
     level2_extra_parts: tuple[int, int] = (0, 3)  # more parts around the pasted one: clutter, all labelled
-    wrist_positions: int = 5  # wrist backgrounds per light (bin centre, then towards its corners)
+    wrist_positions: int = 9  # wrist backgrounds per light (bin centre, then a 3 × 3 grid over the bin)
     locator: TrainConfig = field(default_factory=lambda: default_train_config("locator"))
     segmenter: TrainConfig = field(default_factory=lambda: default_train_config("segmenter"))
     seed: int = 0
@@ -103,7 +104,8 @@ def photos_key(cell_cfg: SimCellConfig, cfg: OnboardingConfig) -> str:
 def model_key(kind: str, cfg: OnboardingConfig, variant: str) -> str:
     """Hex digest of what one model depends on beyond the photos."""
     samples = cfg.level1_samples if kind == "locator" else cfg.level2_samples
-    synth = {"augment": dataclasses.asdict(cfg.augment), "all_part_lights": cfg.all_part_lights,
+    synth = {"augment": dataclasses.asdict(cfg.augment),
+             "all_part_lights": cfg.all_part_lights if kind == "segmenter" else None,
              "extra_parts": cfg.level2_extra_parts if kind == "segmenter" else None}
     return _digest({"kind": kind, "variant": variant, "samples": samples, "seed": cfg.seed, "synth": synth,
                     "train": _plain(dataclasses.asdict(getattr(cfg, kind)))})
@@ -143,7 +145,8 @@ def onboard(cell_cfg: SimCellConfig, cfg: OnboardingConfig, say: Say = lambda _m
         say(f"synthesising the level-{level} dataset (variant {variant})")
         extra = {"extra_parts": cfg.level2_extra_parts} if level == 2 else {}
         synthesize_from_photos(ms.photos, model_dir.parent / "dataset", level, camera, variant, cfg.seed,
-                               n_samples, workers, say, all_part_lights=cfg.all_part_lights, augment=cfg.augment,
+                               n_samples, workers, say, all_part_lights=cfg.all_part_lights and level == 2,
+                               augment=cfg.augment,
                                **extra)
         say(f"training the {kind}")
         from binpick.training.trainer import train_model

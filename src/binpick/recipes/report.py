@@ -48,7 +48,8 @@ def _history_svg(model_dir: Path, title: str) -> str:
         return f"<p>no training history in {html.escape(str(model_dir))}</p>"
     hist = json.loads(path.read_text())
     epochs = hist if isinstance(hist, list) else hist.get("epochs", [])
-    keys = [k for k in ("train_loss", "val_loss", "val_metric") if epochs and k in epochs[0]]
+    metrics = [k for k in (epochs[0] if epochs else {}) if k.startswith("val_") and k != "val_loss"][:1]
+    keys = [k for k in ("train_loss", "val_loss", *metrics) if epochs and k in epochs[0]]
     return svg_curves({k: [e[k] for e in epochs] for k in keys}, title)
 
 
