@@ -35,8 +35,8 @@ def test_the_session_shoots_eight_backgrounds_per_camera_and_the_interferents(ph
     for cam in CAMERAS:
         stems = [p.stem for p in (photos / "backgrounds" / cam).glob("*.png")]
         assert sorted(s for s in stems if "@" not in s) == sorted(names)
-        # the wrist pair also shoots every light from 8 more poses over the bin
-        assert len(stems) == (8 if cam == "overhead" else 8 * 9)
+        # the wrist pair also shoots every light from 4 more poses over the bin
+        assert len(stems) == (8 if cam == "overhead" else 8 * 5)
     for name in names:
         means.append(cv2.imread(str(photos / "backgrounds/overhead" / f"{name}.png")).mean())
     assert len({round(v, 1) for v in means}) == 8  # eight different lights

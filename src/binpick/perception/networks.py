@@ -12,7 +12,7 @@ from typing import Protocol
 import cv2
 import numpy as np
 
-__all__ = ["cfn_locator", "unet_segmenter", "mn_to_pixel", "Locate", "Segment"]
+__all__ = ["cfn_locator", "unet_segmenter", "auto_exposure", "mn_to_pixel", "Locate", "Segment"]
 
 Locate = Callable[[np.ndarray], tuple[float, float]]  # (H, W, 3) uint8 RGB → (m, n) ∈ [0, 1]²
 Segment = Callable[[np.ndarray], np.ndarray]  # (H, W, 3) uint8 RGB → (H, W) float32 part probability
@@ -33,15 +33,31 @@ def cfn_locator(model: _Model) -> Locate:
     return locate
 
 
-def unet_segmenter(model: _Model, alpha: float | None = None) -> Segment:
+def auto_exposure(rgb: np.ndarray, target_mean: float, max_gain: float = 4.0) -> np.ndarray:
+    """``rgb`` scaled so that its mean level reaches ``target_mean`` (never darkened, gain ≤ ``max_gain``).
+
+    What a camera's auto-exposure does: the networks were trained on photos under the session's
+    lights, and a much darker scene (weak light) would otherwise hide the parts from them.
+    """
+    mean = float(rgb.mean())
+    gain = min(max(target_mean / max(mean, 1.0), 1.0), max_gain)
+    if gain <= 1.05:
+        return rgb
+    return np.clip(rgb.astype(np.float32) * gain, 0, 255).astype(np.uint8)
+
+
+def unet_segmenter(model: _Model, alpha: float | None = None, target_mean: float | None = None) -> Segment:
     """Seed 000 §3.3: softmax over classes; the part probability is 1 − P(background), at full size.
 
     ``alpha`` is the object weight of the balanced loss (eq 18) the model was trained with. That
     loss weights object pixels α and background 1 − α, so the raw output over-states the part; it
     is mapped back to an unweighted probability, ``(p/α) / (p/α + (1 − p)/(1 − α))``.
+    ``target_mean`` applies :func:`auto_exposure` first.
     """
 
     def segment(rgb: np.ndarray) -> np.ndarray:
+        if target_mean is not None:
+            rgb = auto_exposure(rgb, target_mean)
         probs = np.asarray(model(model.prepare(rgb)), np.float32)[0]
         p = 1.0 - probs[0]
         if alpha is not None and 0.0 < alpha < 1.0:

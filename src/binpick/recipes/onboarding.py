@@ -48,12 +48,12 @@ class OnboardingConfig:
     augment: AugmentConfig = field(default_factory=lambda: AugmentConfig(
         p_brightness=0.5, brightness=(-0.25, 0.1), p_contrast=0.5, contrast=(0.6, 1.3), p_gamma=0.5,
         gamma=(0.8, 1.8), p_channel_shuffle=0.1, p_noise=0.3, p_blur=0.3, p_hflip=0.5, p_vflip=0.5))
-    # The wrist dataset also cuts each part out under every photographed light (its mask from the
-    # strong-light photo), so that dim parts are segmented in weak light. Not the overhead one:
-    # measured on cuboids, it made the CFN worse in strong light and no better in weak light.
-    all_part_lights: bool = True
+    # Cut each part out under every photographed light too (its mask from the strong-light photo),
+    # for the wrist dataset only. Off: measured on cuboids it lowered the CFN's accuracy in strong
+    # light and the segmenter's F1 (0.92 → 0.76), and did not make weak-light parts segmentable.
+    all_part_lights: bool = False
     level2_extra_parts: tuple[int, int] = (0, 3)  # more parts around the pasted one: clutter, all labelled
-    wrist_positions: int = 9  # wrist backgrounds per light (bin centre, then a 3 × 3 grid over the bin)
+    wrist_positions: int = 5  # wrist backgrounds per light (bin centre, then towards its corners)
     locator: TrainConfig = field(default_factory=lambda: default_train_config("locator"))
     segmenter: TrainConfig = field(default_factory=lambda: default_train_config("segmenter"))
     seed: int = 0
@@ -104,8 +104,7 @@ def photos_key(cell_cfg: SimCellConfig, cfg: OnboardingConfig) -> str:
 def model_key(kind: str, cfg: OnboardingConfig, variant: str) -> str:
     """Hex digest of what one model depends on beyond the photos."""
     samples = cfg.level1_samples if kind == "locator" else cfg.level2_samples
-    synth = {"augment": dataclasses.asdict(cfg.augment),
-             "all_part_lights": cfg.all_part_lights if kind == "segmenter" else None,
+    synth = {"augment": dataclasses.asdict(cfg.augment), "all_part_lights": cfg.all_part_lights,
              "extra_parts": cfg.level2_extra_parts if kind == "segmenter" else None}
     return _digest({"kind": kind, "variant": variant, "samples": samples, "seed": cfg.seed, "synth": synth,
                     "train": _plain(dataclasses.asdict(getattr(cfg, kind)))})

@@ -28,6 +28,9 @@ class TwoLevelRecipeConfig:
     controller: TwoLevelConfig = field(default_factory=TwoLevelConfig)
     onboarding: OnboardingConfig = field(default_factory=OnboardingConfig)
     threads: int = 1  # inference threads per network
+    # Brighten dark wrist images to the strong-light photos' level before segmenting. Off: measured in
+    # weak light it did not make the parts segmentable (the bin stays dark beside the lit floor).
+    auto_exposure: bool = False
     max_attempts: int = 200
     max_idle_cycles: int = 4  # stop after this many cycles in a row without a pick
 
@@ -35,7 +38,10 @@ class TwoLevelRecipeConfig:
 def build_controller(cell: Cell, models: ModelSet, cfg: TwoLevelRecipeConfig) -> TwoLevelController:
     """The controller on ONNX Runtime sessions of the two trained networks."""
     locate = cfn_locator(Predictor.load(models.locator, threads=cfg.threads))
-    segment = unet_segmenter(Predictor.load(models.segmenter, threads=cfg.threads), _loss_alpha(models.segmenter))
+    wrist_bg = cv2.imread(str(models.photos / "backgrounds" / "wrist_left" / "strong.png"), cv2.IMREAD_COLOR)
+    exposure = float(wrist_bg.mean()) if wrist_bg is not None and cfg.auto_exposure else None
+    segment = unet_segmenter(Predictor.load(models.segmenter, threads=cfg.threads), _loss_alpha(models.segmenter),
+                             exposure)
     bg = cv2.imread(str(models.overhead_background), cv2.IMREAD_COLOR)
     return TwoLevelController(cell, locate, segment, cfg.controller, None if bg is None else bg[..., ::-1].copy())
 

@@ -94,7 +94,7 @@ class TrainConfig:
 # the 640×480 wrist series 2 at 96×72 (a multiple of 8 for the 4-level U-Net).
 _DEFAULTS: dict[str, dict[str, Any]] = {
     "locator": {"epochs": 25, "batch_size": 32, "lr": 3e-3, "input_size": (256, 256), "patience": 0},
-    "segmenter": {"epochs": 20, "batch_size": 16, "lr": 5e-3, "input_size": (96, 72), "patience": 0},
+    "segmenter": {"epochs": 12, "batch_size": 16, "lr": 5e-3, "input_size": (96, 72), "patience": 0},
 }
 
 

@@ -57,7 +57,7 @@ class PhotoSessionConfig:
     interferent_parts: int = 2  # other built-in parts photographed as interferents
     clutter: int = 3  # procedural clutter objects photographed as interferents (at most 3)
     part_poses: int = 3  # photos per part: lying flat, then dropped in seeded random orientations
-    wrist_positions: int = 9  # wrist backgrounds per light: over the bin centre, then a 3 × 3 grid over the bin
+    wrist_positions: int = 5  # wrist backgrounds per light: over the bin centre, then towards its corners
 
     def __post_init__(self) -> None:
         if not self.lights:
@@ -170,9 +170,9 @@ def _shoot_more_backgrounds(out_dir: Path, cfg: PhotoSessionConfig, base: SimCel
 
 
 def _wrist_offsets(cell: SimCell, n: int) -> list[np.ndarray]:
-    """Up to ``n - 1`` wrist photo offsets from the bin centre, over a 3 × 3 grid reaching 80 % of the
+    """Up to ``n - 1`` wrist photo offsets from the bin centre, over a 3 × 3 grid reaching 55 % of the
     way to the walls: corners first, then edge middles (the servo starts anywhere in the bin)."""
-    half = np.asarray(cell.config.bin.inner_size_m) / 2 * 0.8
+    half = np.asarray(cell.config.bin.inner_size_m) / 2 * 0.55
     grid = ((1, 1), (-1, 1), (-1, -1), (1, -1), (1, 0), (0, 1), (-1, 0), (0, -1))
     return [np.array(g, float) * half for g in grid][: max(n - 1, 0)]
 
