@@ -34,7 +34,9 @@ def run(
     from binpick.recipes.summary import recipe_summary
 
     entry = get_recipe(recipe)
-    cfg = cell_config(parts, part, light, seed, contamination, cell_overrides)
+    # Default part: the cuboid, which every recipe can pick; the bracket's hollow side defeats
+    # centroid-based suction (see the README's limits).
+    cfg = cell_config(parts, part or ["cuboid"], light, seed, contamination, cell_overrides)
     policy, recipe_cfg, models = entry.make_policy(cfg, overrides, lambda m: console.print(f"[cyan]{m}"))
     record = {"recipe": recipe, "cell": cfg.to_dict(), "recipe_config": recipe_cfg, "models": str(models.root)}
     result = run_episodes(sim_cell_factory(cfg), list(range(seed, seed + episodes)), None, cfg.n_parts,
