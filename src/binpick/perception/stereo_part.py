@@ -87,7 +87,7 @@ def locate_in_pair(left: Frame, right: Frame, prob_left: np.ndarray, prob_right:
     blobs_r = [b for b in find_blobs(prob_right, cfg.threshold, cfg.min_area_px)
                if 1 / cfg.max_area_ratio <= b.area_px / blob_l.area_px <= cfg.max_area_ratio]
     guess_right = project_points(transform_points(T_right_left, depth_guess[None]), right.intrinsics)[0]
-    blob_r = nearest_blob(blobs_r, guess_right)
+    blob_r = _partner(blob_l, blobs_r, guess_right, left, right, T_right_left)
     if blob_r is None:
         return None
     plane, mask_l = None, blob_l.mask
@@ -99,7 +99,10 @@ def locate_in_pair(left: Frame, right: Frame, prob_left: np.ndarray, prob_right:
     # rebuilt from the dense points by several millimetres; the silhouette's centre is unbiased.
     use_face = cfg.top_face_centroid and mask_l is not blob_l.mask
     c_l = _mask_centroid(mask_l) if use_face else blob_l.centroid_px
-    P_left, equation = _triangulate(c_l, blob_r.centroid_px, left, right, T_right_left)
+    try:
+        P_left, equation = _triangulate(c_l, blob_r.centroid_px, left, right, T_right_left)
+    except ValueError:  # the top-face centre and the right silhouette disagree: no estimate this time
+        return None
     if plane is not None:
         P_left = _on_plane(c_l, left, plane, fallback=P_left)
         # The surface where the cup lands, not the silhouette's highest face: a hat lying
@@ -121,6 +124,20 @@ def locate_in_pair(left: Frame, right: Frame, prob_left: np.ndarray, prob_right:
         plane=plane,
         blobs=(len(blobs_l), len(blobs_r)),
     )
+
+
+def _partner(blob_l: Blob, blobs_r: list[Blob], guess_px: np.ndarray, left: Frame, right: Frame,
+             T_right_left: np.ndarray, depth_range_m: tuple[float, float] = (0.05, 2.0)) -> Blob | None:
+    """The right silhouette nearest to where the left one is expected whose pairing gives a depth in
+    range (a wrong pairing can put the point behind the cameras)."""
+    for b in sorted(blobs_r, key=lambda b: float(np.linalg.norm(b.centroid_px - guess_px))):
+        try:
+            P, _ = _triangulate(blob_l.centroid_px, b.centroid_px, left, right, T_right_left)
+        except ValueError:
+            continue
+        if depth_range_m[0] <= P[2] <= depth_range_m[1]:
+            return b
+    return None
 
 
 def _depth_along_ray(uv: np.ndarray, frame: Frame, z_m: float) -> np.ndarray:
