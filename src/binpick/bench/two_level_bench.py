@@ -93,7 +93,7 @@ def run_two_level_bench(cfg: TwoLevelBenchConfig, say: Say = lambda _m: None) ->
     picks = _picks(cfg, models[cfg.onboarding.variant], say)
     return {
         "table1": table1, "position_error_mm": errors, "f1": f1, "picks": picks, "paper": PAPER,
-        "config": _plain(dataclasses.asdict(cfg)), "seconds": time.perf_counter() - t0,
+        "config": dataclasses.asdict(cfg), "seconds": time.perf_counter() - t0,
         "models": {v: str(m.locator) for v, m in models.items()},
     }
 
@@ -207,9 +207,3 @@ def _picks(cfg: TwoLevelBenchConfig, models: ModelSet, say: Say) -> dict:
             "first_level_s": s["first_level_s_mean"], "first_level_error_mm": s["first_level_error_mm_mean"],
             "s_per_pick": s["wall_s_per_pick"], "sim_s_per_pick": s["sim_s_per_pick"],
             "remaining": s["remaining"], "failure_reasons": s["failure_reasons"], "lights": light_of}
-
-
-def _plain(d):
-    import json
-
-    return json.loads(json.dumps(d, default=str))

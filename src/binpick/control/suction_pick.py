@@ -99,7 +99,7 @@ def execute_suction_pick(cell: Cell, plan: PickPlan, cfg: SuctionPickConfig) -> 
         return PickOutcome(success, reason, cell.time_s() - t0)
 
     try:
-        _lift_to_transit(cell, cfg)
+        lift_to_transit(cell, cfg)
         cell.move_tool(plan.T_above, cfg.transit_speed_m_s)
         cell.move_tool(plan.T_pre, cfg.transit_speed_m_s)
         # Vacuum on before contact and stop the descent at the seal, as industrial
@@ -114,7 +114,7 @@ def execute_suction_pick(cell: Cell, plan: PickPlan, cfg: SuctionPickConfig) -> 
         # Lift straight up, not back along the normal: a tilted part often leans
         # its low edge against a wall or a neighbour, and backing out along the
         # normal would drive that edge into it.
-        _lift_to_transit(cell, cfg)
+        lift_to_transit(cell, cfg)
         if not cell.vacuum_sealed():
             cell.set_suction(False)
             return done(False, "dropped_during_lift")
@@ -138,7 +138,7 @@ def _past(T_grasp: np.ndarray, overtravel_m: float) -> np.ndarray:
     return T
 
 
-def _lift_to_transit(cell: Cell, cfg: SuctionPickConfig) -> None:
+def lift_to_transit(cell: Cell, cfg: SuctionPickConfig) -> None:
     """Rise straight up to the transit height, turning the tool to point down on the way
     (a tilted tool high over the far side of the bin is out of the arm's reach)."""
     T = cell.tool_pose()
@@ -148,7 +148,7 @@ def _lift_to_transit(cell: Cell, cfg: SuctionPickConfig) -> None:
 
 def _recover(cell: Cell, cfg: SuctionPickConfig) -> None:
     """After a failed motion: back up to transit height, else home (best effort)."""
-    for step in (lambda: _lift_to_transit(cell, cfg), cell.home):
+    for step in (lambda: lift_to_transit(cell, cfg), cell.home):
         try:
             step()
             return

@@ -18,7 +18,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from binpick.cell.interface import Cell
-from binpick.control.suction_pick import SuctionPickConfig, execute_suction_pick, plan_suction_pick
+from binpick.control.suction_pick import (SuctionPickConfig, execute_suction_pick, lift_to_transit,
+                                          plan_suction_pick)
 from binpick.errors import CellError
 from binpick.geometry.transforms import R_TOOL_DOWN, make_T
 from binpick.perception.motionless import is_motionless
@@ -117,7 +118,7 @@ class TwoLevelController:
     def first_level(self) -> OverheadFix | None:
         """The overhead fix once it has been motionless for the configured window, or None on timeout."""
         cfg = self.cfg
-        self._out_of_view()
+        self.cell.home()  # the arm out of the overhead camera's view
         track: list[tuple[float, np.ndarray]] = []
         fix = None
         t_end = self.cell.time_s() + cfg.still_timeout_s
@@ -141,7 +142,7 @@ class TwoLevelController:
         for iteration in range(1, cfg.max_iterations + 1):
             if not self.move_above(target):
                 return est, iteration - 1, tuple(errors)
-            est = self._stereo(target)
+            est = self._stereo()
             if est is None:
                 return None, iteration, tuple(errors)
             tool_xy = self.cell.tool_pose()[:2, 3]
@@ -165,7 +166,7 @@ class TwoLevelController:
         return fix if np.allclose(xy, fix.point_base_m[:2]) else dataclasses.replace(
             fix, point_base_m=np.r_[xy, fix.point_base_m[2]])
 
-    def _stereo(self, target: np.ndarray) -> StereoEstimate | None:
+    def _stereo(self) -> StereoEstimate | None:
         left, right = self.cell.capture("wrist_left"), self.cell.capture("wrist_right")
         axis_point = self.cell.tool_pose()[:3, 3] - np.array([0.0, 0.0, self.cfg.standard_height_m])
         return locate_in_pair(left, right, self.segment(left.rgb), self.segment(right.rgb), axis_point,
@@ -205,16 +206,10 @@ class TwoLevelController:
         self._suppressed = [(s, n - 1) for s, n in self._suppressed if n > 1]
 
     def _retract(self) -> None:
-        T = self.cell.tool_pose()
         try:
-            self.cell.move_tool(make_T(R_TOOL_DOWN, np.r_[T[:2, 3], max(T[2, 3], self.cfg.pick.transit_z_m)]),
-                                self.cfg.move_speed_m_s)
+            lift_to_transit(self.cell, self.cfg.pick)
         except CellError:
             self.cell.home()
-
-    def _out_of_view(self) -> None:
-        """The arm at home, so that it does not hide the bin from the overhead camera."""
-        self.cell.home()
 
 
 def run_cycles(controller: TwoLevelController, bin_empty: Callable[[], bool], max_attempts: int = 200,

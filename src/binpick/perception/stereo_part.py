@@ -4,15 +4,19 @@ Pipeline: segment both images → the left silhouette nearest to the tool axis �
 its partner in the right image (nearest to where the left centroid's ray lands at
 the expected depth) → both centroids undistorted to ideal pixels → depth by eq (24)
 when the calibrated pair is parallel, else by eq (23) → base frame. Optionally a
-plane fit to the dense disparity inside the silhouette gives the surface normal,
-and restricts the silhouette to its top face when it spans several stacked parts.
+plane fit to the dense disparity inside the silhouette gives the pick height and
+the surface normal: first the silhouette's top face, then the local surface
+around the centre's ray (where the cup lands).
+
+The centre stays the silhouette's: SGBM smears the disparity of a textureless
+face into its surroundings, and a face rebuilt from the dense points sits
+several millimetres off.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import cv2
 import numpy as np
 
 from binpick.cell.interface import Frame
@@ -31,9 +35,8 @@ class StereoConfig:
     threshold: float = 0.5  # segmentation probability cut
     min_area_px: int = 150
     max_area_ratio: float = 2.5  # a right silhouette must be within this factor of the left one's area
-    surface: bool = True  # fit a plane to the dense disparity (normal + top face)
+    surface: bool = True  # fit a plane to the dense disparity (height + normal)
     top_band_m: float = 0.012  # the top face: points within this of the highest point of the silhouette
-    top_face_centroid: bool = False  # centre on the top face's hull instead of the whole silhouette
     patch_radius_m: float = 0.02  # the local surface under the cup: dense points this close to the centre ray
     max_tilt_deg: float = 45.0  # a steeper fitted plane is distrusted (the normal falls back to the tool axis)
     seed: int = 0
@@ -50,7 +53,7 @@ class StereoEstimate:
         depth_m: the point's depth in the left camera, metres.
         equation: ``"eq24"`` (parallel pair) or ``"eq23"`` (general).
         centroid_left_px, centroid_right_px: ``(2,)`` raw-image centroids used.
-        plane: the fitted top-face plane (left camera frame) or None.
+        plane: the plane the point lies on (left camera frame): the local surface, else the top face; or None.
     """
 
     point_base_m: np.ndarray
@@ -87,28 +90,21 @@ def locate_in_pair(left: Frame, right: Frame, prob_left: np.ndarray, prob_right:
     blobs_r = [b for b in find_blobs(prob_right, cfg.threshold, cfg.min_area_px)
                if 1 / cfg.max_area_ratio <= b.area_px / blob_l.area_px <= cfg.max_area_ratio]
     guess_right = project_points(transform_points(T_right_left, depth_guess[None]), right.intrinsics)[0]
-    blob_r = _partner(blob_l, blobs_r, guess_right, left, right, T_right_left)
-    if blob_r is None:
+    paired = _partner(blob_l, blobs_r, guess_right, left, right, T_right_left)
+    if paired is None:
         return None
-    plane, mask_l = None, blob_l.mask
-    plane_points_cache: dict[str, np.ndarray] = {}
+    blob_r, P_left, equation = paired
+    c_l = blob_l.centroid_px
+    plane = None
     if cfg.surface:
-        plane, mask_l, blob_r = _top_face(left, right, T_right_left, blob_l, blob_r, blobs_r, expected_left[2], cfg,
-                                          plane_points_cache)
-    # SGBM smears the disparity of a textureless face into its surroundings, which shifts a face
-    # rebuilt from the dense points by several millimetres; the silhouette's centre is unbiased.
-    use_face = cfg.top_face_centroid and mask_l is not blob_l.mask
-    c_l = _mask_centroid(mask_l) if use_face else blob_l.centroid_px
-    try:
-        P_left, equation = _triangulate(c_l, blob_r.centroid_px, left, right, T_right_left)
-    except ValueError:  # the top-face centre and the right silhouette disagree: no estimate this time
-        return None
-    if plane is not None:
-        P_left = _on_plane(c_l, left, plane, fallback=P_left)
-        # The surface where the cup lands, not the silhouette's highest face: a hat lying
-        # open side up is picked from its inner plate, below the rim.
-        plane = _local_patch(plane_points_cache.get("P"), c_l, left, P_left, cfg) or plane
-        P_left = _on_plane(c_l, left, plane, fallback=P_left)
+        P_dense = _dense_points(left, right, T_right_left, blob_l.mask, expected_left[2])
+        top = _top_plane(P_dense, cfg)
+        if top is not None:
+            P_left = _on_plane(c_l, left, top, fallback=P_left)
+            # The surface where the cup lands, not the silhouette's highest face: a hat lying
+            # open side up is picked from its inner plate, below the rim.
+            plane = _local_patch(P_dense, c_l, left, cfg) or top
+            P_left = _on_plane(c_l, left, plane, fallback=P_left)
     R_base_left = left.T_base_camera[:3, :3]
     normal = R_base_left @ plane.normal if plane is not None else np.array([0.0, 0.0, 1.0])
     if normal[2] < np.cos(np.radians(cfg.max_tilt_deg)):
@@ -127,16 +123,18 @@ def locate_in_pair(left: Frame, right: Frame, prob_left: np.ndarray, prob_right:
 
 
 def _partner(blob_l: Blob, blobs_r: list[Blob], guess_px: np.ndarray, left: Frame, right: Frame,
-             T_right_left: np.ndarray, depth_range_m: tuple[float, float] = (0.05, 2.0)) -> Blob | None:
+             T_right_left: np.ndarray, depth_range_m: tuple[float, float] = (0.05, 2.0),
+             ) -> tuple[Blob, np.ndarray, str] | None:
     """The right silhouette nearest to where the left one is expected whose pairing gives a depth in
-    range (a wrong pairing can put the point behind the cameras)."""
+    range (a wrong pairing can put the point behind the cameras), with that left-frame point and the
+    equation used."""
     for b in sorted(blobs_r, key=lambda b: float(np.linalg.norm(b.centroid_px - guess_px))):
         try:
-            P, _ = _triangulate(blob_l.centroid_px, b.centroid_px, left, right, T_right_left)
+            P, equation = _triangulate(blob_l.centroid_px, b.centroid_px, left, right, T_right_left)
         except ValueError:
             continue
         if depth_range_m[0] <= P[2] <= depth_range_m[1]:
-            return b
+            return b, P, equation
     return None
 
 
@@ -160,43 +158,25 @@ def _triangulate(c_l: np.ndarray, c_r: np.ndarray, left: Frame, right: Frame,
     return point_general(X_l, Y_l, X_r, Y_r, il.fx, il.fx, R, t), "eq23"
 
 
-def _top_face(left: Frame, right: Frame, T_right_left: np.ndarray, blob_l: Blob, blob_r: Blob,
-              blobs_r: list[Blob], z_expected_m: float, cfg: StereoConfig, cache: dict):
-    """Plane of the silhouette's top face; the left mask cut to it; the right blob kept consistent."""
+def _dense_points(left: Frame, right: Frame, T_right_left: np.ndarray, mask_left: np.ndarray,
+                  z_expected_m: float) -> np.ndarray:
+    """``(N, 3)`` left-frame points of the pair's dense disparity inside the left mask."""
     rect = rectify(left.intrinsics, right.intrinsics, T_right_left)
     disp = disparity(rect, left.rgb, right.rgb, rect.f_px * rect.baseline_m / max(z_expected_m, 0.05))
-    mask_rect = rectified_mask(rect, blob_l.mask)
-    P = points_left(rect, disp, mask_rect)
-    cache["P"] = P
+    return points_left(rect, disp, rectified_mask(rect, mask_left))
+
+
+def _top_plane(P: np.ndarray, cfg: StereoConfig) -> PlaneFit | None:
+    """Plane of the silhouette's top face: the points within ``top_band_m`` of its highest ones."""
     if len(P) < 30:
-        return None, blob_l.mask, blob_r
+        return None
     top = P[P[:, 2] < np.percentile(P[:, 2], 5) + cfg.top_band_m]
-    plane = fit_plane(top, np.random.default_rng(cfg.seed))
-    if plane is None:
-        return None, blob_l.mask, blob_r
-    # The top face's pixels in the raw left image: project its inlier points back.
-    near = P[np.abs((P - plane.point) @ plane.normal) < 2 * cfg.top_band_m / 3]
-    uv = np.round(project_points(near, left.intrinsics)).astype(int)
-    h, w = blob_l.mask.shape
-    ok = (uv[:, 0] >= 0) & (uv[:, 0] < w) & (uv[:, 1] >= 0) & (uv[:, 1] < h)
-    uv = uv[ok]
-    uv = uv[blob_l.mask[uv[:, 1], uv[:, 0]]]
-    if len(uv) < 30:
-        return plane, blob_l.mask, blob_r
-    # Disparity is dense only where the face has texture (mostly its edges): its convex hull
-    # recovers the whole face.
-    face = np.zeros(blob_l.mask.shape, np.uint8)
-    cv2.fillConvexPoly(face, cv2.convexHull(uv.astype(np.int32)), 1)
-    face = (face > 0) & blob_l.mask
-    if face.sum() < 0.15 * blob_l.area_px:
-        return plane, blob_l.mask, blob_r
-    return plane, face, blob_r
+    return fit_plane(top, np.random.default_rng(cfg.seed))
 
 
-def _local_patch(P: np.ndarray | None, uv: np.ndarray, frame: Frame, P_guess: np.ndarray,
-                 cfg: StereoConfig) -> PlaneFit | None:
+def _local_patch(P: np.ndarray, uv: np.ndarray, frame: Frame, cfg: StereoConfig) -> PlaneFit | None:
     """Plane of the dense points around the centre's ray (within ``patch_radius_m`` of it)."""
-    if P is None or len(P) < 30:
+    if len(P) < 30:
         return None
     ray = pixels_to_rays(uv[None], frame.intrinsics)[0]
     ray /= np.linalg.norm(ray)
@@ -208,11 +188,6 @@ def _local_patch(P: np.ndarray | None, uv: np.ndarray, frame: Frame, P_guess: np
     z = near @ ray
     near = near[z < np.percentile(z, 10) + 0.01]
     return fit_plane(near, np.random.default_rng(cfg.seed), tol_m=0.0015, min_points=20)
-
-
-def _mask_centroid(mask: np.ndarray) -> np.ndarray:
-    v, u = np.nonzero(mask)
-    return np.array([u.mean(), v.mean()])
 
 
 def _on_plane(uv: np.ndarray, frame: Frame, plane: PlaneFit, fallback: np.ndarray) -> np.ndarray:

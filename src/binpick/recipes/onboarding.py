@@ -107,7 +107,7 @@ def model_key(kind: str, cfg: OnboardingConfig, variant: str) -> str:
     synth = {"augment": dataclasses.asdict(cfg.augment), "all_part_lights": cfg.all_part_lights,
              "extra_parts": cfg.level2_extra_parts if kind == "segmenter" else None}
     return _digest({"kind": kind, "variant": variant, "samples": samples, "seed": cfg.seed, "synth": synth,
-                    "train": _plain(dataclasses.asdict(getattr(cfg, kind)))})
+                    "train": dataclasses.asdict(getattr(cfg, kind))})
 
 
 def onboarding_key(cell_cfg: SimCellConfig, cfg: OnboardingConfig) -> str:
@@ -152,8 +152,8 @@ def onboard(cell_cfg: SimCellConfig, cfg: OnboardingConfig, say: Say = lambda _m
 
         metrics = train_model(kind, model_dir.parent / "dataset", model_dir, getattr(cfg, kind), progress=True)
         write_json_atomic(model_dir.parent / "done.json", {"kind": kind, "variant": variant, "parts": list(cell_cfg.parts),
-                                                           "onboarding": _plain(dataclasses.asdict(cfg)),
-                                                           "metrics": _plain(metrics)})
+                                                           "onboarding": dataclasses.asdict(cfg),
+                                                           "metrics": metrics})
     return ms
 
 
@@ -192,7 +192,3 @@ def _part_identity(spec: str) -> str:
     if p.suffix.lower() in (".stl", ".obj") and p.is_file():
         return "sha256:" + hashlib.sha256(p.read_bytes()).hexdigest()
     return spec
-
-
-def _plain(d):
-    return json.loads(json.dumps(d, default=str))

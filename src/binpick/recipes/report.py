@@ -12,6 +12,7 @@ import shutil
 from collections.abc import Sequence
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from binpick.atomic_io import write_bytes_atomic, write_png_atomic
@@ -68,6 +69,20 @@ def _img(rel: str | None, caption: str, width: int = 260) -> str:
             f"<figcaption>{html.escape(caption)}</figcaption></figure>")
 
 
+def _synth_samples(data: Path, level: int, assets: Path, n: int = 3) -> list[str]:
+    """``n`` images spread over a dataset (and, for level 2, their masks), copied into ``assets``."""
+    images = sorted((data / "images").glob("*.png"))
+    out = []
+    for i, img in enumerate(images[:: max(1, len(images) // n)][:n]):
+        out.append(_img(_copy(img, assets, f"synth{level}_{i}.png"), f"level {level} sample {img.stem}", 200))
+        mask = data / "masks" / img.name
+        if level == 2 and mask.is_file():
+            m = cv2.imread(str(mask), cv2.IMREAD_GRAYSCALE)
+            write_png_atomic(assets / f"mask{level}_{i}.png", np.repeat((m > 0).astype(np.uint8)[..., None] * 255, 3, 2))
+            out.append(_img(f"assets/mask{level}_{i}.png", "its mask", 200))
+    return out
+
+
 def _pick_table(records: list[dict]) -> str:
     cols = ["attempt", "part_name", "reason", "iterations", "relocations", "first_level_error_mm", "tilt_deg",
             "sim_s", "wall_s"]
@@ -95,18 +110,8 @@ def write_report(run_dir: Path, models, result: dict, overlays: dict[str, np.nda
                        "wrist_left background")]
     photo_imgs += [_img(_copy(d / "overhead_strong.png", assets, f"part_{d.name}.png"), f"part photo: {d.name}")
                    for d in part_dirs]
-    synth_imgs = []
-    for level in (1, 2):
-        data = models.locator_data if level == 1 else models.segmenter_data
-        for i, img in enumerate(sorted((data / "images").glob("*.png"))[:: max(1, len(list((data / "images").glob("*.png"))) // 3)][:3]):
-            synth_imgs.append(_img(_copy(img, assets, f"synth{level}_{i}.png"), f"level {level} sample {img.stem}", 200))
-            mask = data / "masks" / img.name
-            if level == 2 and mask.is_file():
-                import cv2
-
-                m = cv2.imread(str(mask), cv2.IMREAD_GRAYSCALE)
-                write_png_atomic(assets / f"mask{level}_{i}.png", np.repeat((m > 0).astype(np.uint8)[..., None] * 255, 3, 2))
-                synth_imgs.append(_img(f"assets/mask{level}_{i}.png", f"its mask", 200))
+    synth_imgs = [html_img for level, data in ((1, models.locator_data), (2, models.segmenter_data))
+                  for html_img in _synth_samples(data, level, assets)]
     for name, rgb in overlays.items():
         write_png_atomic(assets / f"overlay_{name}.png", rgb)
     overlay_imgs = [_img(f"assets/overlay_{n}.png", n.replace("_", " "), 320) for n in overlays]
