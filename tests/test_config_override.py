@@ -28,3 +28,19 @@ def test_unknown_keys_list_the_valid_ones():
 def test_bad_values_are_config_errors(bad):
     with pytest.raises(ConfigError):
         apply_overrides(SimCellConfig(), [bad])
+
+
+def test_a_choice_field_takes_only_its_choices():
+    from binpick.training.config import TrainConfig
+
+    assert apply_overrides(TrainConfig(), ["class_weights=inverse_sqrt"]).class_weights == "inverse_sqrt"
+    assert apply_overrides(TrainConfig(), ["schedule=plateau"]).schedule == "plateau"
+    with pytest.raises(UnknownNameError, match="inverse_sqrt"):
+        apply_overrides(TrainConfig(), ["class_weights=heavy"])
+
+
+def test_an_optional_number_takes_a_number_or_none():
+    from binpick.training.config import TrainConfig
+
+    assert apply_overrides(TrainConfig(), ["max_samples=20"]).max_samples == 20
+    assert apply_overrides(TrainConfig(max_samples=20), ["max_samples=none"]).max_samples is None

@@ -8,6 +8,7 @@ the cameras) are addressed by their ``name``: ``cameras.overhead.width=800``.
 from __future__ import annotations
 
 import dataclasses
+import types
 import typing
 from typing import Any
 
@@ -48,7 +49,7 @@ def _set(obj: Any, path: list[str], value: str, full_key: str, prefix: str) -> A
 
 def _parse(text: str, tp: Any, key: str) -> Any:
     origin, args = typing.get_origin(tp), typing.get_args(tp)
-    if origin is typing.Union or str(origin) == "types.UnionType":
+    if origin is typing.Union or origin is types.UnionType:
         if text.lower() in ("none", "null") and type(None) in args:
             return None
         tp = next(a for a in args if a is not type(None))
@@ -68,6 +69,10 @@ def _parse(text: str, tp: Any, key: str) -> Any:
             raise ValueError("expected true or false")
         if tp in (int, float, str):
             return tp(text)
+        if origin is typing.Literal:
+            if text not in [str(a) for a in args]:
+                raise UnknownNameError(key, text, [str(a) for a in args])
+            return next(a for a in args if str(a) == text)
     except ValueError as e:
         raise ConfigError(f"bad value {text!r} for {key}: {e}") from None
     raise ConfigError(f"{key} cannot be set from the command line")

@@ -21,6 +21,11 @@ from binpick.models.registry import model_names
 CASES = {
     "locator": ({"input_size": 64}, (3, 64, 64)),
     "segmenter": ({"n_classes": 3, "base_filters": 4, "depth": 3}, (3, 16, 24)),
+    "unet": ({"n_classes": 5, "base_filters": 4, "depth": 3, "batch_norm": True}, (3, 16, 24)),
+    "normal": ({"input_size": 16, "filters": [4, 4, 8]}, (3, 16, 16)),
+    "position": ({"input_size": 16, "filters": [4, 4, 8], "out_offset": [40.0, 0.5, 0.5],
+                  "out_scale": [5.0, 0.1, 0.1]}, (3, 16, 16)),
+    "occlusion": ({"input_size": 16, "filters": [4, 8]}, (3, 16, 16)),
 }
 
 
@@ -29,6 +34,10 @@ def test_every_registered_model_has_a_test_case():
 
 
 def _expected_shape(name, model, batch, shape):
+    if name in ("normal", "position"):
+        return (batch, model.config["out_dim"])
+    if name == "occlusion":
+        return (batch, model.config["n_classes"])
     return (batch, 2) if name == "locator" else (batch, model.config["n_classes"], shape[1], shape[2])
 
 
@@ -88,7 +97,7 @@ class TestModel:
         a, b = onnx(x), tch(x)
         np.testing.assert_allclose(a, b, atol=1e-4, rtol=0)
         assert a.shape == _expected_shape(name, model, 2, shape)
-        if name == "segmenter":
+        if name in ("segmenter", "unet"):
             np.testing.assert_allclose(a.sum(axis=1), 1.0, atol=1e-5)  # class probabilities
         assert onnx.input_shape == shape
         img = np.zeros((shape[1] * 2, shape[2] * 2, 3), np.uint8)
@@ -110,3 +119,10 @@ def test_cfn_parameter_count_follows_the_text():
 def test_unet_accepts_multiples_of_its_depth():
     model = build_model("segmenter")
     assert model(torch.zeros(1, 3, 72, 96)).shape == (1, 2, 72, 96)
+
+
+def test_ronneberger_unet_matches_the_papers_parameter_count():
+    # seed 002 Table 1: 1,941,173 trainable parameters (Keras U-Net, 16 base filters, 5 classes)
+    assert sum(p.numel() for p in build_model("unet", base_filters=16).parameters()) == 1_941_173
+    model = build_model("unet")
+    assert model(torch.zeros(1, 3, 224, 288)).shape == (1, 5, 224, 288)

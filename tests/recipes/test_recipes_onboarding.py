@@ -34,5 +34,5 @@ def test_a_mesh_part_is_keyed_by_its_content(tmp_path):
 
 
 def test_unknown_recipe_lists_the_choices():
-    with pytest.raises(UnknownNameError, match="valid recipes: two-level"):
+    with pytest.raises(UnknownNameError, match="valid recipes: .*two-level.*unet-watershed"):
         get_recipe("nope")

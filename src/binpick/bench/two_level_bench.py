@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from binpick.bench.recipe_picks import bench_picks
 from binpick.cell.sim.cell import SimCell
 from binpick.cell.sim.config import SimCellConfig
 from binpick.geometry.transforms import R_TOOL_DOWN, make_T, rotation_about_axis
@@ -186,24 +187,12 @@ def _viewpoint(point: np.ndarray, height_m: float, axis: str, angle_rad: float) 
 
 
 def _picks(cfg: TwoLevelBenchConfig, models: ModelSet, say: Say) -> dict:
-    from binpick.control.pick_run import run_episodes
-    from binpick.recipes.summary import recipe_summary
     from binpick.recipes.two_level import run_two_level
 
-    lights = ("strong", "weak", "mixed")
-    rng = np.random.default_rng(cfg.seed)
-    seeds = [cfg.seed + 5000 + i for i in range(cfg.pick_episodes)]
-    light_of = {s: lights[int(rng.integers(len(lights)))] for s in seeds}
-
-    def make_cell(seed: int) -> SimCell:
-        return SimCell(SimCellConfig(parts=(cfg.part,), n_parts=cfg.pick_parts, seed=seed, light=light_of[seed],
-                                     contamination=True))
-
-    result = recipe_summary(run_episodes(make_cell, seeds, None, cfg.pick_parts, {"lights": light_of},
-                                         lambda cell, cb: run_two_level(cell, cell, models, cfg.recipe, cb)))
-    s = result["summary"]
+    s = bench_picks((cfg.part,), cfg.pick_parts, cfg.pick_episodes, cfg.seed,
+                    lambda cell, cb: run_two_level(cell, cell, models, cfg.recipe, cb), contamination=True)
     return {"attempts": s["attempts"], "picked": s["picked"], "success_rate": s["success_rate"],
             "iterations_mean": s["iterations_mean"], "iterations_max": s["iterations_max"],
             "first_level_s": s["first_level_s_mean"], "first_level_error_mm": s["first_level_error_mm_mean"],
             "s_per_pick": s["wall_s_per_pick"], "sim_s_per_pick": s["sim_s_per_pick"],
-            "remaining": s["remaining"], "failure_reasons": s["failure_reasons"], "lights": light_of}
+            "remaining": s["remaining"], "failure_reasons": s["failure_reasons"], "lights": s["lights"]}

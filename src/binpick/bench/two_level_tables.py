@@ -2,20 +2,19 @@
 
 from __future__ import annotations
 
-import html
 from pathlib import Path
 
-from binpick.atomic_io import write_bytes_atomic
+from binpick.bench.report_html import bars_svg, fmt_num, fmt_pct, write_bench_page
 
 __all__ = ["markdown_tables", "write_bench_report"]
 
 
 def _pct(x) -> str:
-    return "–" if x is None else f"{100 * x:.0f} %"
+    return fmt_pct(x, 0)
 
 
 def _num(x, fmt: str = "{:.2f}") -> str:
-    return "–" if x is None else fmt.format(x)
+    return fmt_num(x, fmt)
 
 
 def markdown_tables(res: dict) -> str:
@@ -49,27 +48,10 @@ def markdown_tables(res: dict) -> str:
     return "\n".join(out) + "\n"
 
 
-def _bars(values: dict[str, float | None], title: str) -> str:
-    w, bar = 60, 18
-    rows = []
-    for i, (k, v) in enumerate(values.items()):
-        v = v or 0.0
-        rows.append(f'<text x="0" y="{i * 24 + 14}" font-size="11">{html.escape(k)}</text>'
-                    f'<rect x="{w}" y="{i * 24}" width="{300 * min(v, 1.0):.0f}" height="{bar}" fill="#1f77b4"/>'
-                    f'<text x="{w + 305}" y="{i * 24 + 14}" font-size="11">{v:.2f}</text>')
-    return (f'<h3>{html.escape(title)}</h3><svg width="420" height="{24 * len(values)}" '
-            f'xmlns="http://www.w3.org/2000/svg">{"".join(rows)}</svg>')
-
-
 def write_bench_report(res: dict, out_dir: Path) -> tuple[Path, Path]:
     """``two_level.md`` and ``report.html`` (tables + bar plots) under ``out_dir``."""
-    md = markdown_tables(res)
     md_path, html_path = out_dir / "two_level.md", out_dir / "report.html"
-    write_bytes_atomic(md_path, md.encode())
-    plots = [_bars(res["table1"][v], f"Table 1, dataset {v}") for v in res["table1"]]
-    plots.append(_bars({c: f for c, f in res["f1"].items() if not c.startswith("_")}, "Fig 11: F1"))
-    doc = (f'<!doctype html><html><head><meta charset="utf-8"><title>bench two-level</title></head>'
-           f'<body style="font-family:sans-serif;max-width:1000px;margin:auto"><pre>{html.escape(md)}</pre>'
-           f'{"".join(plots)}</body></html>')
-    write_bytes_atomic(html_path, doc.encode())
+    plots = [bars_svg(res["table1"][v], f"Table 1, dataset {v}") for v in res["table1"]]
+    plots.append(bars_svg({c: f for c, f in res["f1"].items() if not c.startswith("_")}, "Fig 11: F1"))
+    write_bench_page(markdown_tables(res), plots, md_path, html_path, "bench two-level")
     return md_path, html_path

@@ -72,3 +72,7 @@ class GroundTruthSource(Protocol):
     def safety_counters(self) -> dict[str, int]:
         """``workspace_violations`` (measured excursions) and ``refused_moves``."""
         ...
+
+    def render_truth(self, camera: str) -> dict[str, np.ndarray]:
+        """Noise-free ``rgb``, ``depth_m`` and ``instances`` (part id per pixel, 0 = none) of one camera."""
+        ...

@@ -100,3 +100,58 @@ def two_level(
     md, report = write_bench_report(result, json_out.parent)
     results.print(markdown_tables(result))
     results.print(f"{result['seconds']:.0f} s → {json_out}, {md}, {report}")
+
+
+@bench_app.command("unet-watershed")
+@friendly_errors
+def unet_watershed(
+    json_out: Annotated[Path, typer.Option("--json", help="Where to write the results.")],
+    quick: Annotated[bool, typer.Option("--quick", help="Fewer sizes, bins and picks (within 15 minutes).")] = False,
+    overrides: Annotated[list[str] | None, typer.Option(
+        "--set", help="Override a bench config field, e.g. --set pick_episodes=4.")] = None,
+) -> None:
+    """Seed 002 in the cell: validation/test mean IoU, Table 2 instance F1, pick-point error, picks, sorting,
+    and the same against the number of training images."""
+    ensure_offscreen_gl()
+    from binpick.bench.unet_watershed_bench import UNetWatershedBenchConfig, run_unet_watershed_bench
+    from binpick.bench.unet_watershed_tables import markdown_tables, write_bench_report
+    from binpick.config_override import apply_overrides
+
+    cfg = UNetWatershedBenchConfig.quick() if quick else UNetWatershedBenchConfig()
+    _run_staged_bench(json_out, apply_overrides(cfg, list(overrides or [])), run_unet_watershed_bench,
+                      markdown_tables, write_bench_report)
+
+
+@bench_app.command("pose-hierarchy")
+@friendly_errors
+def pose_hierarchy(
+    json_out: Annotated[Path, typer.Option("--json", help="Where to write the results.")],
+    quick: Annotated[bool, typer.Option("--quick", help="Small captures, short training, few bins (within 15 "
+                                                        "minutes).")] = False,
+    overrides: Annotated[list[str] | None, typer.Option(
+        "--set", help="Override a bench config field, e.g. --set episodes=4.")] = None,
+) -> None:
+    """Seed 001 in the cell: success with horizontal and with inclined parts, selection phase, eq (7.1),
+    missed occlusions, pose errors, per-model ms / memory / training time, HOG time."""
+    ensure_offscreen_gl()
+    from binpick.bench.pose_hierarchy_bench import PoseHierarchyBenchConfig, run_pose_hierarchy_bench
+    from binpick.bench.pose_hierarchy_tables import markdown_tables, write_bench_report
+    from binpick.config_override import apply_overrides
+
+    cfg = PoseHierarchyBenchConfig.quick() if quick else PoseHierarchyBenchConfig()
+    _run_staged_bench(json_out, apply_overrides(cfg, list(overrides or [])), run_pose_hierarchy_bench,
+                      markdown_tables, write_bench_report)
+
+
+def _run_staged_bench(json_out: Path, cfg, run, markdown_tables, write_bench_report) -> None:
+    """Run a recipe bench that reports stages: the partial result is kept beside ``json_out`` while
+    it runs (a long run that stops keeps what it measured), then the JSON, markdown and page."""
+    from binpick.atomic_io import write_json_atomic
+
+    partial = json_out.with_name(json_out.stem + ".partial.json")
+    result = run(cfg, lambda m: console.print(f"[cyan]{m}"), on_stage=lambda r: write_json_atomic(partial, r))
+    write_json_atomic(json_out, result)
+    partial.unlink(missing_ok=True)
+    md, report = write_bench_report(result, json_out.parent)
+    results.print(markdown_tables(result))
+    results.print(f"{result['seconds']:.0f} s → {json_out}, {md}, {report}")

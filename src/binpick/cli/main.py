@@ -8,6 +8,7 @@ import sys
 import typer
 
 from binpick.cli.bench import bench_app
+from binpick.cli.bins import bins_app
 from binpick.cli.calibrate import calibrate_app
 from binpick.cli.demo import demo
 from binpick.cli.photos import photos
@@ -31,13 +32,14 @@ def _setup_logging() -> None:
 
 app.add_typer(sim_app, name="sim")
 app.add_typer(bench_app, name="bench")
+app.add_typer(bins_app, name="bins")
 app.add_typer(calibrate_app, name="calibrate")
 app.add_typer(export_app, name="export")
 app.command("synth", help="Synthesise a training dataset from a photo folder.")(synth)
 app.command("demo", help="The main job: pick a 12-part bin in the cell and print a summary.")(demo)
 app.command("run", help="Run a vision recipe on a fresh bin in the cell (onboards the part if needed).")(run)
 app.command("photos", help="Shoot backgrounds, part photos and calibration views in the cell.")(photos)
-app.command("train", help="Train a recipe network (locator, segmenter) on a synthesised dataset.")(train)
+app.command("train", help="Train a recipe network (locator, segmenter, unet, normal, position, occlusion) on a dataset.")(train)
 
 if __name__ == "__main__":
     app()

@@ -1,4 +1,4 @@
-"""``binpick train locator|segmenter``: train a recipe network on a synthesised dataset."""
+"""``binpick train KIND``: train a recipe network on its dataset (one loop for every kind)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,8 @@ from binpick.cli.common import friendly_errors, results
 
 @friendly_errors
 def train(
-    kind: Annotated[str, typer.Argument(help="Model kind: locator (CFN, level-1 data) or segmenter (U-Net, level 2).")],
+    kind: Annotated[str, typer.Argument(help="Model kind: locator (CFN, level-1 data), segmenter (U-Net, level 2), unet (5-class, "
+                                                  "`binpick bins`), normal, position, occlusion (seed 001).")],
     data: Annotated[Path, typer.Option("--data", help="Dataset folder from `binpick synth`.")],
     out: Annotated[Path, typer.Option("--out", help="Model folder (an interrupted run resumes).")],
     overrides: Annotated[

@@ -22,6 +22,9 @@ class AttemptRecord:
     relocations: int | None = None  # first-level restarts because the wrist pair saw no part (two-level)
     first_level_error_mm: float | None = None  # first-level fix to the nearest part centre, xy (two-level)
     first_level_s: float | None = None  # wall time of the first level, motionless check included
+    class_correct: bool | None = None  # the recognised class is the part's (unet-watershed)
+    pick_point_error_mm: float | None = None  # pick point vs the same rule on the true mask and depth
+    aligning_iterations: int | None = None  # Alg 5 iterations over the attempt's picking tries (pose-hierarchy)
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,9 @@ from torch import nn
 
 from binpick.errors import UnknownNameError
 from binpick.models.cfn import CFNLocator
+from binpick.models.pose_cnns import NormalCNN, OcclusionCNN, PositionCNN
 from binpick.models.unet import UNetSegmenter
+from binpick.models.unet_ronneberger import RonnebergerUNet
 
 __all__ = ["MODELS", "build_model", "model_name", "model_names"]
 
@@ -16,6 +18,10 @@ __all__ = ["MODELS", "build_model", "model_name", "model_names"]
 MODELS: dict[str, type[nn.Module]] = {
     "locator": CFNLocator,
     "segmenter": UNetSegmenter,
+    "unet": RonnebergerUNet,  # seed 002
+    "normal": NormalCNN,  # seed 001
+    "position": PositionCNN,
+    "occlusion": OcclusionCNN,
 }
 
 

@@ -5,14 +5,36 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-__all__ = ["UNetSegmenter"]
+__all__ = ["UNetBase", "UNetSegmenter"]
+
+
+class UNetBase(nn.Module):
+    """The U pass every U-Net here shares. Subclasses build ``down`` (one module per level), ``pool``,
+    ``head`` and ``_decode(k, x, skip)``, which merges the map coming up with level ``k``'s skip."""
+
+    config: dict
+
+    @property
+    def multiple(self) -> int:
+        """H and W must be multiples of this."""
+        return 2 ** (self.config["depth"] - 1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        skips = []
+        for k, conv in enumerate(self.down):
+            x = conv(x if k == 0 else self.pool(x))
+            skips.append(x)
+        x = skips.pop()
+        for k in reversed(range(len(self.down) - 1)):
+            x = self._decode(k, x, skips.pop())
+        return self.head(x)
 
 
 def _conv(c_in: int, c_out: int) -> nn.Sequential:
     return nn.Sequential(nn.Conv2d(c_in, c_out, 3, padding=1), nn.ReLU(inplace=True))
 
 
-class UNetSegmenter(nn.Module):
+class UNetSegmenter(UNetBase):
     """Small U-Net: image → per-pixel class logits (seed 000 §3.3, eq 15).
 
     Encoder: ``depth`` levels of one 3×3 'same' convolution + ReLU, starting at
@@ -58,18 +80,5 @@ class UNetSegmenter(nn.Module):
         self.merge = nn.ModuleList(_conv(2 * widths[k], widths[k]) for k in range(depth - 1))
         self.head = nn.Conv2d(widths[0], n_classes, 1)
 
-    @property
-    def multiple(self) -> int:
-        """H and W must be multiples of this."""
-        return 2 ** (self.config["depth"] - 1)
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        skips = []
-        for k, conv in enumerate(self.down):
-            x = conv(x if k == 0 else self.pool(x))
-            skips.append(x)
-        x = skips.pop()
-        for k in reversed(range(len(self.up_conv))):
-            x = self.up_conv[k](self.up(x))
-            x = self.merge[k](torch.cat([x, skips.pop()], dim=1))
-        return self.head(x)
+    def _decode(self, k: int, x: torch.Tensor, skip: torch.Tensor) -> torch.Tensor:
+        return self.merge[k](torch.cat([self.up_conv[k](self.up(x)), skip], dim=1))

@@ -12,10 +12,12 @@ from typing import Protocol
 import cv2
 import numpy as np
 
-__all__ = ["cfn_locator", "unet_segmenter", "auto_exposure", "mn_to_pixel", "Locate", "Segment"]
+__all__ = ["cfn_locator", "unet_segmenter", "unet_classes", "auto_exposure", "mn_to_pixel", "Locate", "Segment",
+           "Classify"]
 
 Locate = Callable[[np.ndarray], tuple[float, float]]  # (H, W, 3) uint8 RGB → (m, n) ∈ [0, 1]²
 Segment = Callable[[np.ndarray], np.ndarray]  # (H, W, 3) uint8 RGB → (H, W) float32 part probability
+Classify = Callable[[np.ndarray], np.ndarray]  # (H, W, 3) uint8 RGB → (H, W) uint8 class ids
 
 
 class _Model(Protocol):
@@ -65,6 +67,21 @@ def unet_segmenter(model: _Model, alpha: float | None = None, target_mean: float
         return cv2.resize(p, (rgb.shape[1], rgb.shape[0]), interpolation=cv2.INTER_LINEAR)
 
     return segment
+
+
+def unet_classes(model: _Model) -> Classify:
+    """Seed 002 §4: per-pixel class ids at the input image's size.
+
+    The class probabilities are resized (bilinear) to the image before the argmax,
+    so outlines fall between the network's coarser pixels instead of on them.
+    """
+
+    def classify(rgb: np.ndarray) -> np.ndarray:
+        probs = np.asarray(model(model.prepare(rgb)), np.float32)[0].transpose(1, 2, 0)
+        full = cv2.resize(probs, (rgb.shape[1], rgb.shape[0]), interpolation=cv2.INTER_LINEAR)
+        return full.reshape(rgb.shape[0], rgb.shape[1], -1).argmax(axis=2).astype(np.uint8)
+
+    return classify
 
 
 def mn_to_pixel(mn: tuple[float, float], width: int, height: int) -> np.ndarray:

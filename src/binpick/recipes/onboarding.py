@@ -95,7 +95,7 @@ def _digest(record: dict) -> str:
 def photos_key(cell_cfg: SimCellConfig, cfg: OnboardingConfig) -> str:
     """Hex digest of what the photos and calibrations depend on."""
     cell = cell_cfg.to_dict()
-    return _digest({"version": __version__, "parts": [_part_identity(p) for p in cell_cfg.parts],
+    return _digest({"version": __version__, "parts": [part_identity(p) for p in cell_cfg.parts],
                     "cameras": cell["cameras"], "bin": cell["bin"], "tool": cell["tool"],
                     "photos": [cfg.lights, cfg.backgrounds, cfg.board_views, cfg.part_poses, cfg.wrist_positions,
                                cfg.seed]})
@@ -186,7 +186,7 @@ def _calibrate(ms: ModelSet, say: Say) -> tuple[CameraIntrinsics, CameraIntrinsi
     return out[0], out[1]
 
 
-def _part_identity(spec: str) -> str:
+def part_identity(spec: str) -> str:
     """A built-in part's name, or a mesh file's content hash (a renamed file is the same part)."""
     p = Path(spec)
     if p.suffix.lower() in (".stl", ".obj") and p.is_file():

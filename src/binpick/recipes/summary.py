@@ -24,6 +24,9 @@ def recipe_summary(result: dict) -> dict:
         "first_level_error_mm_mean": stat("first_level_error_mm", np.mean),
         "first_level_s_mean": stat("first_level_s", np.mean),
         "s_per_pick": result["summary"]["wall_s_per_pick"],
+        "class_accuracy": stat("class_correct", np.mean),
+        "pick_point_error_mm_mean": stat("pick_point_error_mm", np.mean),
+        "aligning_iterations_mean": stat("aligning_iterations", np.mean),
     }
     result["summary"].update(extra)
     result.update(extra)

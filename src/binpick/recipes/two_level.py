@@ -13,12 +13,12 @@ import numpy as np
 
 from binpick.cell.interface import Cell
 from binpick.cell.truth import GroundTruthSource
-from binpick.control.oracle import OracleConfig, leftover_reasons
 from binpick.control.pick_report import AttemptRecord, PickRunReport
 from binpick.control.two_level import CycleResult, TwoLevelConfig, TwoLevelController, run_cycles
 from binpick.models.predictor import Predictor
 from binpick.perception.networks import cfn_locator, unet_segmenter
 from binpick.recipes.onboarding import ModelSet, OnboardingConfig
+from binpick.recipes.run_report import bin_empty, finish_report
 
 __all__ = ["TwoLevelRecipeConfig", "build_controller", "run_two_level", "part_centres", "nearest_part"]
 
@@ -69,21 +69,9 @@ def run_two_level(cell: Cell, truth: GroundTruthSource, models: ModelSet, cfg: T
                 on_attempt(records[-1])
         clock.update(wall=time.perf_counter(), sim=cell.time_s(), centres=part_centres(truth))
 
-    def bin_empty() -> bool:
-        return not any(p.status == "in_bin" for p in truth.part_states())
-
-    cycles = run_cycles(controller, bin_empty, cfg.max_attempts, cfg.max_idle_cycles, on_cycle)
-    states = truth.part_states()
-    remaining = [p.id for p in states if p.status == "in_bin"]
-    # Why each part was left: what stopped the recipe, then what the oracle would say of the part.
+    cycles = run_cycles(controller, lambda: bin_empty(truth), cfg.max_attempts, cfg.max_idle_cycles, on_cycle)
     stop = next((c.reason for c in reversed(cycles) if not c.success), "attempt budget spent")
-    oracle_view = leftover_reasons(cell, truth, OracleConfig(), {})
-    leftover = {pid: f"{stop.split(':')[0]}: recipe stopped; oracle: {oracle_view.get(pid, '?')}" for pid in remaining}
-    return PickRunReport.from_records(
-        records, remaining=len(remaining), unreachable=len(remaining), skipped={},
-        lost=len([p for p in states if p.status == "lost"]),
-        in_tray=len([p for p in states if p.status == "in_tray"]),
-        leftover=leftover)
+    return finish_report(cell, truth, records, stop)
 
 
 def _record(n: int, r: CycleResult, names: dict[int, str], clock: dict, cell: Cell) -> AttemptRecord:

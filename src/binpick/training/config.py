@@ -10,7 +10,7 @@ from binpick.errors import ConfigError, UnknownNameError
 
 __all__ = ["TRAIN_KINDS", "TrainConfig", "default_train_config"]
 
-TRAIN_KINDS = ("locator", "segmenter")
+TRAIN_KINDS = ("locator", "segmenter", "unet", "normal", "position", "occlusion")
 
 
 @dataclass(frozen=True)
@@ -31,7 +31,13 @@ class TrainConfig:
         min_lr_ratio: floor of the cosine schedule, fraction of ``lr``.
         input_size: network input ``(width, height)`` in pixels; images (and masks,
             nearest) are resized to it once, when the dataset is loaded.
-        augment: random horizontal/vertical flips of training batches (labels follow).
+        augment: random horizontal/vertical flips of training batches (labels follow), and the
+            colour augmentation of kinds that have one (``unet``).
+        channel_shuffle: share of training images whose colour channels are shuffled (kinds with
+            colour augmentation).
+        contrast: range of the random contrast factor (kinds with colour augmentation).
+        class_weights: per-class cross-entropy weights of class-map kinds (``unet``): ``"none"`` or
+            ``"inverse_sqrt"`` (∝ 1/√pixel share, see :func:`binpick.training.tasks.class_weights`).
         seed: split, initialisation and batch order derive from it.
         threads: torch CPU threads.
         max_samples: use only the first N samples of the dataset (None = all).
@@ -47,6 +53,9 @@ class TrainConfig:
     min_lr_ratio: float = 0.02
     input_size: tuple[int, int] = (256, 256)
     augment: bool = True
+    channel_shuffle: float = 0.5
+    contrast: tuple[float, float] = (0.6, 1.4)
+    class_weights: Literal["none", "inverse_sqrt"] = "none"
     seed: int = 0
     threads: int = 2
     max_samples: int | None = None
@@ -71,6 +80,13 @@ class TrainConfig:
         if len(self.input_size) != 2 or min(int(s) for s in self.input_size) < 8:
             raise ConfigError(f"input_size must be (width, height) of at least 8 px, got {self.input_size!r}")
         object.__setattr__(self, "input_size", (int(self.input_size[0]), int(self.input_size[1])))
+        if self.class_weights not in ("none", "inverse_sqrt"):
+            raise UnknownNameError("class weighting", str(self.class_weights), ("none", "inverse_sqrt"))
+        if not 0.0 <= float(self.channel_shuffle) <= 1.0:
+            raise ConfigError(f"channel_shuffle must be a share in [0, 1], got {self.channel_shuffle!r}")
+        if len(self.contrast) != 2 or not 0.0 < float(self.contrast[0]) <= float(self.contrast[1]):
+            raise ConfigError(f"contrast must be (low, high) with 0 < low <= high, got {self.contrast!r}")
+        object.__setattr__(self, "contrast", (float(self.contrast[0]), float(self.contrast[1])))
         if self.max_samples is not None and int(self.max_samples) < 2:
             raise ConfigError(f"max_samples must be >= 2 (a training and a validation sample) or None, "
                               f"got {self.max_samples!r}")
@@ -95,11 +111,20 @@ class TrainConfig:
 _DEFAULTS: dict[str, dict[str, Any]] = {
     "locator": {"epochs": 25, "batch_size": 32, "lr": 3e-3, "input_size": (256, 256), "patience": 0},
     "segmenter": {"epochs": 12, "batch_size": 16, "lr": 5e-3, "input_size": (96, 72), "patience": 0},
+    # seed 002 §4.1: Adam 1e-3, batch 4, best by validation mean IoU; the 576×448 bin crop at 2/3 size
+    # (288×224 trains in half the time, with 0.84 instead of 0.85 held-out mean IoU)
+    "unet": {"epochs": 120, "batch_size": 4, "lr": 1e-3, "input_size": (384, 304), "patience": 0,
+             "val_fraction": 0.05, "class_weights": "inverse_sqrt"},
+    # seed 001 §4.2–4.3: Adam 1e-3 (the occlusion CNN: 1e-4 over 2 M iterations in the thesis; 1e-3 here, where
+    # a run is a few thousand steps), MSE / cross-entropy, 64×64 (32×32) patches; 8-fold (4-fold) augmentation
+    "normal": {"epochs": 60, "batch_size": 32, "lr": 1e-3, "input_size": (64, 64), "patience": 0},
+    "position": {"epochs": 60, "batch_size": 32, "lr": 1e-3, "input_size": (64, 64), "patience": 0},
+    "occlusion": {"epochs": 40, "batch_size": 32, "lr": 1e-3, "input_size": (32, 32), "patience": 0},
 }
 
 
 def default_train_config(kind: str, **overrides: Any) -> TrainConfig:
-    """The default :class:`TrainConfig` of ``kind`` (``"locator"`` or ``"segmenter"``), with ``overrides``."""
+    """The default :class:`TrainConfig` of ``kind`` (one of :data:`TRAIN_KINDS`), with ``overrides``."""
     if kind not in _DEFAULTS:
         raise UnknownNameError("model kind", kind, _DEFAULTS)
     return TrainConfig(**{**_DEFAULTS[kind], **overrides})

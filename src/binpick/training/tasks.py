@@ -17,6 +17,7 @@ import torch
 
 from binpick.errors import UnknownNameError
 from binpick.models.losses import alpha_from_areas, balanced_cross_entropy, mse_loss
+from binpick.training import pose_tasks as _pose
 from binpick.training.config import TrainConfig
 from binpick.training.data import DatasetIndex, load_images, load_masks, load_points
 
@@ -52,6 +53,11 @@ class TaskSpec:
         metric: the key of ``metrics`` that selects the best epoch and drives early stopping.
         higher_is_better: direction of ``metric``.
         flip: ``(x, y, hflip, vflip) → (x, y)`` for per-sample flip masks ``(B,)`` bool, or None.
+        photometric: ``(x, generator, config) → x``: colour augmentation of a training batch in [0, 1]
+            (labels unchanged), or None.
+        augment_batch: ``(x, y, generator) → (x, y)``: a geometric augmentation whose label change
+            flips cannot express (seed 001: 90° rotations with the normal and position labels turned to
+            match), applied after ``photometric``; or None.
     """
 
     kind: str
@@ -65,6 +71,9 @@ class TaskSpec:
     metric: str
     higher_is_better: bool
     flip: Callable[[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor], tuple[torch.Tensor, torch.Tensor]] | None
+    photometric: Callable[[torch.Tensor, torch.Generator, TrainConfig], torch.Tensor] | None = None
+    augment_batch: Callable[[torch.Tensor, torch.Tensor, torch.Generator],
+                            tuple[torch.Tensor, torch.Tensor]] | None = None
 
 
 def _sel(mask: torch.Tensor, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
@@ -145,6 +154,99 @@ def segmenter_metrics(pred: torch.Tensor, target: torch.Tensor, config: TrainCon
             "foreground_f1": 2 * inter / (2 * inter + fp + fn) if (inter + fp + fn) else 1.0}
 
 
+# ----------------------------------------------------------------------------- unet (seed 002 §3.3–4.1)
+
+
+def _load_classes(index: DatasetIndex, config: TrainConfig, train_idx: np.ndarray) -> TaskData:
+    masks = load_masks(index, config.input_size)
+    n_classes = max(index.n_classes, int(masks.max()) + 1)
+    share = np.bincount(masks[train_idx].ravel(), minlength=n_classes) / masks[train_idx].size
+    return TaskData(load_images(index, config.input_size), masks,
+                    {"n_classes": n_classes, "class_share": share.round(6).tolist(),
+                     "class_weights": class_weights(share, config.class_weights).round(6).tolist()})
+
+
+def class_weights(share: np.ndarray, rule: str) -> np.ndarray:
+    """Cross-entropy weight per class from its pixel ``share`` of the training masks.
+
+    ``"none"``: all 1 (seed 002's plain categorical cross-entropy). ``"inverse_sqrt"``: ∝ 1/√share,
+    scaled so the pixel-weighted mean is 1; a class missing from the training split gets weight 1.
+    The thin border classes hold a few per cent of the pixels and the plain loss learns them last.
+    """
+    if rule == "none":
+        return np.ones_like(share, dtype=np.float64)
+    w = np.where(share > 0, 1.0 / np.sqrt(np.maximum(share, 1e-12)), 0.0)
+    w = w / float((w * share).sum())
+    return np.where(share > 0, w, 1.0)
+
+
+def _weighted_cross_entropy(data: TaskData) -> LossFn:
+    weight = torch.tensor(data.extras["class_weights"], dtype=torch.float32)
+    return lambda out, y: torch.nn.functional.cross_entropy(out, y, weight=weight)
+
+
+def shuffle_and_contrast(x: torch.Tensor, gen: torch.Generator, config: TrainConfig) -> torch.Tensor:
+    """Seed 002 §3.3: per image, shuffle the colour channels (a share ``config.channel_shuffle`` of the
+    images) and scale the contrast about the image mean by a factor drawn from ``config.contrast``.
+    ``x``: ``(B, 3, H, W)`` in [0, 1]."""
+    b, contrast = x.shape[0], config.contrast
+    perms = torch.stack([torch.randperm(3, generator=gen) for _ in range(b)])
+    keep = torch.rand(b, generator=gen) >= config.channel_shuffle
+    perms[keep] = torch.arange(3)
+    x = torch.stack([x[i, perms[i]] for i in range(b)])
+    factor = contrast[0] + (contrast[1] - contrast[0]) * torch.rand(b, 1, 1, 1, generator=gen)
+    mean = x.mean(dim=(1, 2, 3), keepdim=True)
+    return ((x - mean) * factor + mean).clamp_(0.0, 1.0)
+
+
+# ----------------------------------------------------------------------------- seed 001 §4.2–4.3 (pose_tasks)
+
+
+def _pose_load(fn):
+    return lambda index, config, train_idx: TaskData(*fn(index, config, train_idx))
+
+
+def _normal_spec() -> TaskSpec:
+    """Seed 001 §4.2.1: patch → normal; MSE (eq 4.7), 8-fold augmentation, best by mean angle error."""
+    return TaskSpec(
+        kind="normal", model_name="normal", load=_pose_load(_pose.load_normal),
+        model_kwargs=lambda data, cfg: _pose.normal_kwargs(data.extras, cfg),
+        make_loss=lambda data: mse_loss,
+        target_tensor=lambda y: torch.from_numpy(y),
+        reduce_output=lambda out: out,
+        metrics=_pose.normal_metrics, metric="angle_deg", higher_is_better=False, flip=None,
+        augment_batch=_pose.augment_normal_batch,
+    )
+
+
+def _position_spec() -> TaskSpec:
+    """Seed 001 §4.2.2: patch → (k_d, x_bo/w, y_bo/h); MSE in units of the label spread, 8-fold
+    augmentation, best by the mean position error in millimetres."""
+    return TaskSpec(
+        kind="position", model_name="position", load=_pose_load(_pose.load_position),
+        model_kwargs=lambda data, cfg: _pose.position_kwargs(data.extras, cfg),
+        make_loss=lambda data: _pose.position_loss(data.extras["out_scale"]),
+        target_tensor=lambda y: torch.from_numpy(y),
+        reduce_output=lambda out: out,
+        metrics=_pose.position_metrics, metric="position_mm", higher_is_better=False, flip=None,
+        augment_batch=_pose.augment_position_batch,
+    )
+
+
+def _occlusion_spec() -> TaskSpec:
+    """Seed 001 §4.3: pair patch → left / right / same; cross-entropy (eq 4.23), 4-fold augmentation,
+    best by accuracy."""
+    return TaskSpec(
+        kind="occlusion", model_name="occlusion", load=_pose_load(_pose.load_occlusion),
+        model_kwargs=lambda data, cfg: _pose.occlusion_kwargs(data.extras, cfg),
+        make_loss=lambda data: torch.nn.functional.cross_entropy,
+        target_tensor=lambda y: torch.from_numpy(y).long(),
+        reduce_output=lambda out: out.argmax(1),
+        metrics=_pose.occlusion_metrics, metric="accuracy", higher_is_better=True, flip=None,
+        augment_batch=_pose.augment_occlusion_batch,
+    )
+
+
 TASKS: dict[str, TaskSpec] = {
     "locator": TaskSpec(
         kind="locator", model_name="locator", load=_load_locator,
@@ -162,6 +264,18 @@ TASKS: dict[str, TaskSpec] = {
         reduce_output=lambda out: out.argmax(1).to(torch.uint8),
         metrics=segmenter_metrics, metric="foreground_iou", higher_is_better=True, flip=_segmenter_flip,
     ),
+    "unet": TaskSpec(
+        kind="unet", model_name="unet", load=_load_classes,
+        model_kwargs=lambda data, cfg: {"n_classes": int(data.extras["n_classes"])},
+        make_loss=_weighted_cross_entropy,  # §4.1: categorical cross-entropy (optionally class-weighted)
+        target_tensor=lambda y: torch.from_numpy(y).long(),
+        reduce_output=lambda out: out.argmax(1).to(torch.uint8),
+        metrics=segmenter_metrics, metric="mean_iou", higher_is_better=True, flip=_segmenter_flip,
+        photometric=shuffle_and_contrast,
+    ),
+    "normal": _normal_spec(),  # seed 001
+    "position": _position_spec(),
+    "occlusion": _occlusion_spec(),
 }
 
 

@@ -249,7 +249,11 @@ class _Run:
             if self.config.augment and self.spec.flip is not None:
                 flips = torch.rand(2, len(rows), generator=gen) < 0.5
                 x, y = self.spec.flip(x, y, flips[0], flips[1])
-                x = x.contiguous(memory_format=torch.channels_last)
+            if self.config.augment and self.spec.photometric is not None:
+                x = self.spec.photometric(x, gen, self.config)
+            if self.config.augment and self.spec.augment_batch is not None:
+                x, y = self.spec.augment_batch(x, y, gen)
+            x = x.contiguous(memory_format=torch.channels_last)
             loss = loss_fn(model(x), y)
             opt.zero_grad(set_to_none=True)
             loss.backward()

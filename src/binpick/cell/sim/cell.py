@@ -18,7 +18,7 @@ from binpick.cell.sim.config import CAMERA_NAMES, SimCellConfig
 from binpick.cell.sim.board import BoardSpec, board_corners_world, place_board
 from binpick.cell.sim.faults import bump_velocities, corrupt_frame
 from binpick.cell.sim.ik import ArmIK
-from binpick.cell.sim.lens import add_sensor_noise
+from binpick.cell.sim.lens import add_depth_noise, add_sensor_noise
 from binpick.cell.sim.lights import apply_light_preset, set_ring_light
 from binpick.cell.sim.model_index import ModelIndex, index_model
 from binpick.cell.sim.motion import ArmMotion
@@ -158,6 +158,8 @@ class SimCell:
             meta["corrupted"] = True
         self._last_frames[camera] = rgb
         depth = self.rig.depth_m(self.data, camera) if setup.config.has_depth else None
+        if depth is not None and setup.config.depth_noise_m > 0:
+            depth = add_depth_noise(depth, setup.config.depth_noise_m, self._rng_noise)
         return Frame(camera, rgb, depth, setup.intrinsics, self.rig.T_world_camera(self.data, camera),
                      float(self.data.time), meta)
 

@@ -24,6 +24,7 @@ class CameraConfig:
     dist: Dist5 = (0.0, 0.0, 0.0, 0.0, 0.0)  # OpenCV order k1, k2, p1, p2, k3
     noise_sigma_dn: float = 0.0  # gaussian sensor noise, 8-bit digital numbers
     has_depth: bool = False
+    depth_noise_m: float = 0.0  # gaussian depth noise σ at 1 m; grows with the square of the depth
 
     def __post_init__(self) -> None:
         if self.name not in CAMERA_NAMES:
@@ -34,12 +35,16 @@ class CameraConfig:
             raise ConfigError(f"camera {self.name}: fovy_deg {self.fovy_deg} outside 5..120")
         if len(self.dist) != 5:
             raise ConfigError(f"camera {self.name}: dist needs 5 values k1,k2,p1,p2,k3")
+        if self.depth_noise_m < 0:
+            raise ConfigError(f"camera {self.name}: depth_noise_m must be >= 0, got {self.depth_noise_m}")
 
 
 def default_cameras() -> tuple[CameraConfig, ...]:
     return (
         # 1.0 m above the bin floor; sees the whole 0.50 x 0.40 m bin with margin.
-        CameraConfig("overhead", 640, 480, 28.5, (-0.08, 0.03, 0.0005, -0.0004, 0.0), has_depth=True),
+        # depth noise: a time-of-flight camera's ~1.5 mm at 1 m (Azure Kinect NFOV: σ ≤ 17 mm spec, ~1–2 mm typical)
+        CameraConfig("overhead", 640, 480, 28.5, (-0.08, 0.03, 0.0005, -0.0004, 0.0), has_depth=True,
+                     depth_noise_m=0.0015),
         CameraConfig("wrist_left", 640, 480, 45.0, (-0.12, 0.05, 0.0008, -0.0006, 0.0)),
         CameraConfig("wrist_right", 640, 480, 45.0, (-0.11, 0.045, -0.0005, 0.0007, 0.0)),
         CameraConfig("wrist_center", 640, 480, 50.0, (-0.10, 0.03, 0.0, 0.0, 0.0)),

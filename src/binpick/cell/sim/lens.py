@@ -20,7 +20,7 @@ import numpy as np
 
 from binpick.geometry.camera import CameraIntrinsics, distort_normalized, undistort_pixels
 
-__all__ = ["LensModel", "plan_lens", "apply_lens", "add_sensor_noise"]
+__all__ = ["LensModel", "plan_lens", "apply_lens", "add_sensor_noise", "add_depth_noise"]
 
 #: Margin (pixels) kept between every remap sample and the render canvas edge.
 MARGIN_PX = 2.0
@@ -196,3 +196,9 @@ def add_sensor_noise(rgb_u8: np.ndarray, sigma_dn: float, rng: np.random.Generat
         return rgb.copy()
     noisy = rgb.astype(np.float64) + rng.normal(0.0, sigma_dn, size=rgb.shape)
     return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+
+
+def add_depth_noise(depth_m: np.ndarray, sigma_at_1m: float, rng: np.random.Generator) -> np.ndarray:
+    """``depth_m`` plus gaussian noise of σ = ``sigma_at_1m`` · z² (z in metres); unknown (0) stays 0."""
+    noisy = depth_m + rng.standard_normal(depth_m.shape).astype(np.float32) * np.float32(sigma_at_1m) * depth_m**2
+    return np.where(depth_m > 0, noisy, 0.0).astype(np.float32)

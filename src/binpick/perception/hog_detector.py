@@ -1,0 +1,502 @@
+"""Seed 001's part detector (§2.1, §4.1): HOG features, a linear SVM, a sliding window.
+
+HOG (Dalal & Triggs) is computed here in numpy because OpenCV 5 moved
+``cv2.HOGDescriptor`` (and ``cv2.ml``) to opencv_contrib's xobjdetect. It is
+OpenCV's algorithm with its defaults (``derivAperture=1``, ``winSigma`` =
+block side / 4, L2-Hys with threshold 0.2, no gamma correction, unsigned
+gradients): centred ``[-1, 0, 1]`` derivatives with reflect-101 borders, each
+pixel's magnitude split between its two nearest of ``nbins`` orientation bins
+over [0°, 180°) (bin centres at ``(b + 0.5) · 180° / nbins``), then between the
+cells of its block bilinearly (tent weights around the cell centres), weighted
+by a Gaussian centred on the block (``exp(-((i - B/2)² + (j - B/2)²) / 2σ²)``,
+pixel indices i, j in the block); block histograms normalised as OpenCV does
+(``v / (‖v‖ + 0.1·len)``, clipped at 0.2, ``/ (‖v‖ + 1e-3)``). Gradients are
+taken on the whole image, so a window's descriptor is the same whether it is
+cut out first or scored in place (as in OpenCV). Colour images are converted
+to grey first (OpenCV instead takes the channel with the largest gradient).
+
+Descriptor layout (differs from OpenCV's column-major order): blocks row by
+row (top to bottom, left to right), within a block cells row by row, then bins.
+
+Images are ``(H, W)`` or ``(H, W, 3)`` RGB uint8. Boxes are ``(x, y, w, h)``
+float pixels in ``cv2.Rect`` meaning (:mod:`binpick.perception.pose_labels`):
+the window's top-left pixel and its size in the input image's pixels.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+from scipy.optimize import minimize
+
+from binpick.atomic_io import write_json_atomic
+from binpick.errors import ConfigError, DatasetError, ImageError
+
+__all__ = [
+    "HogConfig", "HogDetector", "Detections", "HogTraining", "DetectionMetrics", "hog_descriptor", "box_iou",
+    "non_max_suppression", "fit_linear_svm", "train_detector", "detect", "save_detector", "load_detector",
+    "evaluate_detections",
+]
+
+FORMAT = "binpick-hog-detector/1"
+
+
+@dataclass(frozen=True)
+class HogConfig:
+    """HOG geometry (thesis §4.1: 64×64 window, 16×16 blocks, 8×8 cells), search and training settings.
+
+    Attributes:
+        win_size_px, block_size_px, block_stride_px, cell_size_px, nbins: square HOG geometry, pixels.
+        win_stride_px: window step, a multiple of the block stride.
+        pyramid_scale: ratio (> 1) between successive searched window sizes.
+        min_window_px, max_window_px: searched window sizes in input pixels (None: up to the image).
+        score_threshold: SVM score (``w·x + b``) a detection needs.
+        nms_iou: a detection overlapping a better one by more than this IoU is dropped.
+        svm_c: weight of the (class-balanced) squared hinge loss against ``½‖w‖²``.
+        hard_negative_rounds: retrainings on the windows of the negative images that score above
+            ``hard_negative_score`` (0 = none).
+        random_negatives_per_image: windows drawn at random from each negative image first.
+        max_hard_negatives_per_round: the highest-scoring ones are kept.
+        flip_positives: add left-right mirrored positives.
+        seed: seed of the random negative windows.
+    """
+
+    win_size_px: int = 64
+    block_size_px: int = 16
+    block_stride_px: int = 8
+    cell_size_px: int = 8
+    nbins: int = 9
+    win_stride_px: int = 8
+    pyramid_scale: float = 1.2
+    min_window_px: float = 64.0
+    max_window_px: float | None = None
+    score_threshold: float = 0.0
+    nms_iou: float = 0.3
+    svm_c: float = 0.01
+    hard_negative_rounds: int = 2
+    hard_negative_score: float = -1.0
+    random_negatives_per_image: int = 20
+    max_hard_negatives_per_round: int = 2000
+    flip_positives: bool = True
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        ints = ("win_size_px", "block_size_px", "block_stride_px", "cell_size_px", "nbins", "win_stride_px")
+        for name in ints + ("random_negatives_per_image", "max_hard_negatives_per_round"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < (1 if name in ints else 0):
+                raise ConfigError(f"HogConfig.{name} must be a {'positive' if name in ints else 'non-negative'} "
+                                  f"integer, got {v!r}")
+        w, b, s, c = self.win_size_px, self.block_size_px, self.block_stride_px, self.cell_size_px
+        if b % c or b > w or (w - b) % s or self.win_stride_px % s:
+            raise ConfigError(f"HOG geometry window {w}, block {b}, block stride {s}, cell {c}, window stride "
+                              f"{self.win_stride_px} is inconsistent: the block must be whole cells, fit the "
+                              "window in whole block strides, and the window stride be a multiple of the block "
+                              "stride (e.g. 64, 16, 8, 8, 8)")
+        checks = [
+            (self.pyramid_scale > 1.0, "pyramid_scale must be > 1 (e.g. 1.2)"),
+            (self.min_window_px >= 1, "min_window_px must be >= 1 pixel"),
+            (self.max_window_px is None or self.max_window_px >= self.min_window_px,
+             "max_window_px must be None or >= min_window_px"),
+            (0.0 < self.nms_iou <= 1.0, "nms_iou must be in (0, 1]"),
+            (self.svm_c > 0, "svm_c must be positive (e.g. 0.01)"),
+            (isinstance(self.hard_negative_rounds, int) and self.hard_negative_rounds >= 0,
+             "hard_negative_rounds must be a non-negative integer"),
+            (all(math.isfinite(v) for v in (self.score_threshold, self.hard_negative_score)),
+             "score_threshold and hard_negative_score must be finite"),
+        ]
+        for ok, msg in checks:
+            if not ok:
+                raise ConfigError(f"HogConfig: {msg}")
+
+    @property
+    def blocks_per_window(self) -> int:
+        """Blocks along one side of the window (7 for the thesis's geometry)."""
+        return (self.win_size_px - self.block_size_px) // self.block_stride_px + 1
+
+    @property
+    def block_length(self) -> int:
+        """Values per block: cells per block × nbins (36)."""
+        return (self.block_size_px // self.cell_size_px) ** 2 * self.nbins
+
+    @property
+    def descriptor_size(self) -> int:
+        """Length of one window's descriptor (1764)."""
+        return self.blocks_per_window ** 2 * self.block_length
+
+
+@dataclass(frozen=True, eq=False)
+class HogDetector:
+    """A trained detector: window score ``weights · descriptor + bias``; ``weights`` ``(descriptor_size,)``."""
+
+    config: HogConfig
+    weights: np.ndarray
+    bias: float
+
+
+@dataclass(frozen=True, eq=False)
+class Detections:
+    """``boxes`` ``(N, 4)`` float64 ``(x, y, w, h)`` px and ``scores`` ``(N,)``, best first."""
+
+    boxes: np.ndarray
+    scores: np.ndarray
+
+
+@dataclass(frozen=True)
+class HogTraining:
+    """A trained detector and how it was trained: sample counts and hard negatives added per round."""
+
+    detector: HogDetector
+    positives: int
+    negatives: int
+    hard_negatives_per_round: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class DetectionMetrics:
+    """Greedy matching at an IoU threshold: counts, ``precision = tp/(tp+fp)``, ``recall = tp/(tp+fn)``
+    (1.0 where the denominator is 0)."""
+
+    true_positives: int
+    false_positives: int
+    false_negatives: int
+    precision: float
+    recall: float
+
+
+# --- HOG -------------------------------------------------------------------------------------------
+
+def _gray(image: np.ndarray) -> np.ndarray:
+    if image.dtype != np.uint8 or not (image.ndim == 2 or (image.ndim == 3 and image.shape[2] == 3)):
+        raise ImageError(f"HOG needs an (H, W) or (H, W, 3) RGB uint8 image, got {image.dtype} {image.shape}")
+    g = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image
+    return g.astype(np.float32)
+
+
+def _cell_weights(cfg: HogConfig) -> np.ndarray:
+    """``(cells per block, B)``: Gaussian block window × tent weight of pixel i in cell t (one axis)."""
+    b, c = cfg.block_size_px, cfg.cell_size_px
+    i = np.arange(b, dtype=np.float64)
+    gauss = np.exp(-((i - b / 2.0) ** 2) / (2.0 * (b / 4.0) ** 2))
+    tent = np.maximum(0.0, 1.0 - np.abs((i + 0.5) / c - 0.5 - np.arange(b // c)[:, None]))
+    return (tent * gauss).astype(np.float32)
+
+
+def _blocks(gray: np.ndarray, cfg: HogConfig) -> np.ndarray:
+    """``(nby, nbx, block_length)`` normalised block histograms of a float32 grey image (blocks at
+    multiples of the block stride); ``ImageError`` when the image is smaller than the window."""
+    if min(gray.shape) < cfg.win_size_px:
+        raise ImageError(f"image {gray.shape} is smaller than the {cfg.win_size_px}-px HOG window")
+    p = np.pad(gray, 1, mode="reflect")  # numpy's "reflect" is OpenCV's BORDER_REFLECT_101
+    dx, dy = p[1:-1, 2:] - p[1:-1, :-2], p[2:, 1:-1] - p[:-2, 1:-1]
+    mag = np.hypot(dx, dy)
+    a = (np.arctan2(dy, dx) % (2 * np.pi)) * (cfg.nbins / np.pi) - 0.5
+    h0 = np.floor(a)
+    frac = a - h0
+    h0 = h0.astype(np.int64) % cfg.nbins
+    votes = np.zeros(gray.shape + (cfg.nbins,), np.float32)
+    rows, cols = np.indices(gray.shape)
+    votes[rows, cols, h0] = mag * (1.0 - frac)
+    votes[rows, cols, (h0 + 1) % cfg.nbins] += mag * frac
+    w, b, s = _cell_weights(cfg), cfg.block_size_px, cfg.block_stride_px
+    by_rows = np.einsum("ywbi,ti->ywbt", sliding_window_view(votes, b, axis=0)[::s], w)
+    hist = np.einsum("yxbtj,uj->yxtub", sliding_window_view(by_rows, b, axis=1)[:, ::s], w)
+    hist = hist.reshape(hist.shape[0], hist.shape[1], -1)
+    hist = np.minimum(hist / (np.linalg.norm(hist, axis=2, keepdims=True) + 0.1 * hist.shape[2]), 0.2)
+    return (hist / (np.linalg.norm(hist, axis=2, keepdims=True) + 1e-3)).astype(np.float32)
+
+
+def _window(blocks: np.ndarray, wy: int, wx: int, cfg: HogConfig) -> np.ndarray:
+    """Descriptor ``(descriptor_size,)`` of the window whose top-left block is ``(wy, wx)``."""
+    n = cfg.blocks_per_window
+    return blocks[wy:wy + n, wx:wx + n].reshape(-1)
+
+
+def hog_descriptor(patch: np.ndarray, config: HogConfig = HogConfig()) -> np.ndarray:
+    """``(descriptor_size,)`` float32 HOG of a patch, area-resized to the window size first if needed."""
+    g = _gray(patch)
+    win = config.win_size_px
+    if g.shape != (win, win):
+        g = cv2.resize(g, (win, win), interpolation=cv2.INTER_AREA)
+    return _window(_blocks(g, config), 0, 0, config)
+
+
+def _levels(image: np.ndarray, cfg: HogConfig) -> Iterator[tuple[float, float, np.ndarray]]:
+    """Pyramid levels ``(sx, sy, blocks)``: input pixels per level pixel along x and y, block grid."""
+    gray = _gray(image)
+    h, w = gray.shape
+    largest = min(h, w) if cfg.max_window_px is None else min(h, w, cfg.max_window_px)
+    window = float(cfg.min_window_px)
+    while window <= largest + 1e-9:
+        f = cfg.win_size_px / window
+        size = (max(int(round(w * f)), 1), max(int(round(h * f)), 1))
+        if min(size) < cfg.win_size_px:
+            break
+        level = cv2.resize(gray, size, interpolation=cv2.INTER_AREA if f < 1 else cv2.INTER_LINEAR)
+        yield w / size[0], h / size[1], _blocks(level, cfg)
+        window *= cfg.pyramid_scale
+
+
+def _grid(blocks: np.ndarray, cfg: HogConfig) -> tuple[int, int]:
+    """``(nwy, nwx)`` windows of a level; window (i, j) starts at block ``(i, j) · win_stride / block_stride``."""
+    n, step = cfg.blocks_per_window, cfg.win_stride_px // cfg.block_stride_px
+    return (blocks.shape[0] - n) // step + 1, (blocks.shape[1] - n) // step + 1
+
+
+def _window_at(blocks: np.ndarray, wy: int, wx: int, cfg: HogConfig) -> np.ndarray:
+    """Descriptor of window ``(wy, wx)`` of :func:`_grid`."""
+    step = cfg.win_stride_px // cfg.block_stride_px
+    return _window(blocks, wy * step, wx * step, cfg)
+
+
+def _scores(blocks: np.ndarray, weights: np.ndarray, bias: float, cfg: HogConfig) -> np.ndarray:
+    """``(nwy, nwx)`` window scores ``weights · descriptor + bias`` of one level (see :func:`_grid`)."""
+    n, step = cfg.blocks_per_window, cfg.win_stride_px // cfg.block_stride_px
+    nwy, nwx = _grid(blocks, cfg)
+    wgrid = weights.reshape(n, n, -1)
+    out = np.full((nwy, nwx), bias, np.float64)
+    for i in range(n):
+        for j in range(n):
+            out += blocks[i:i + (nwy - 1) * step + 1:step, j:j + (nwx - 1) * step + 1:step] @ wgrid[i, j]
+    return out
+
+
+# --- boxes ----------------------------------------------------------------------------------------
+
+def box_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``(N, M)`` intersection over union of ``(N, 4)`` and ``(M, 4)`` ``(x, y, w, h)`` boxes."""
+    a, b = np.asarray(a, np.float64).reshape(-1, 4), np.asarray(b, np.float64).reshape(-1, 4)
+    lo = np.maximum(a[:, None, :2], b[None, :, :2])
+    hi = np.minimum(a[:, None, :2] + a[:, None, 2:], b[None, :, :2] + b[None, :, 2:])
+    inter = np.prod(np.clip(hi - lo, 0.0, None), axis=2)
+    union = (a[:, 2] * a[:, 3])[:, None] + (b[:, 2] * b[:, 3])[None, :] - inter
+    return np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
+
+
+def non_max_suppression(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float) -> np.ndarray:
+    """Greedy NMS: indices of the kept boxes, best score first; a box whose IoU with a kept, better
+    box exceeds ``iou_threshold`` is dropped (ties in score: the lower index wins)."""
+    boxes = np.asarray(boxes, np.float64).reshape(-1, 4)
+    order = np.argsort(-np.asarray(scores, np.float64), kind="stable")
+    keep: list[int] = []
+    while order.size:
+        keep.append(int(order[0]))
+        rest = order[1:]
+        order = rest[box_iou(boxes[order[0]], boxes[rest])[0] <= iou_threshold]
+    return np.array(keep, dtype=np.int64)
+
+
+# --- SVM and training -------------------------------------------------------------------------------
+
+def fit_linear_svm(X: np.ndarray, y: np.ndarray, c: float,
+                   init: tuple[np.ndarray, float] | None = None) -> tuple[np.ndarray, float]:
+    """Linear SVM: the primal L2-regularised squared-hinge problem (scikit-learn ``LinearSVC``'s default
+    loss), solved with scipy's L-BFGS-B (deterministic; no extra dependency).
+
+    Minimises ``½‖w‖² + c Σᵢ κᵢ max(0, 1 - yᵢ (w·xᵢ + b))²`` with class-balanced
+    ``κᵢ = N / (2 N_{yᵢ})``; the bias is not regularised. The problem is convex
+    (strictly in ``w``), so ``init`` changes only the iterations needed.
+
+    Args:
+        X: ``(N, D)`` features.
+        y: ``(N,)`` labels ±1, both present.
+        c: loss weight.
+        init: optional ``(w, b)`` start (warm start between hard-negative rounds).
+
+    Returns:
+        ``(w (D,) float64, b)``.
+    """
+    X = np.asarray(X, np.float64)
+    y = np.asarray(y, np.float64)
+    if set(np.unique(y)) != {-1.0, 1.0}:
+        raise DatasetError("the SVM needs both positive (+1) and negative (-1) samples: add the missing kind")
+    kappa = np.where(y > 0, len(y) / (2.0 * np.sum(y > 0)), len(y) / (2.0 * np.sum(y < 0)))
+
+    def objective(theta: np.ndarray) -> tuple[float, np.ndarray]:
+        w, b = theta[:-1], theta[-1]
+        m = np.maximum(0.0, 1.0 - y * (X @ w + b))
+        g = -2.0 * c * kappa * m * y
+        return 0.5 * w @ w + c * np.sum(kappa * m * m), np.concatenate([w + X.T @ g, [g.sum()]])
+
+    x0 = np.zeros(X.shape[1] + 1) if init is None else np.concatenate([init[0], [init[1]]])
+    res = minimize(objective, x0, jac=True, method="L-BFGS-B", options={"maxiter": 2000, "gtol": 1e-8})
+    return res.x[:-1].copy(), float(res.x[-1])
+
+
+def train_detector(positives: Sequence[np.ndarray], negative_images: Sequence[np.ndarray],
+                   config: HogConfig = HogConfig()) -> HogTraining:
+    """Train the detector with hard-negative mining (Dalal & Triggs; thesis §4.1).
+
+    1. Positives: one window per patch (resized to the window size) and, if
+       ``flip_positives``, its mirror image.
+    2. Negatives: ``random_negatives_per_image`` windows drawn from each
+       negative image's pyramid (images that contain no part).
+    3. For ``hard_negative_rounds`` rounds: score every pyramid window of every
+       negative image, add the (at most ``max_hard_negatives_per_round``)
+       best-scoring ones above ``hard_negative_score`` not yet in the set, retrain;
+       stop early when there are none.
+
+    Args:
+        positives: patches tightly framing a part (any size, square), uint8.
+        negative_images: part-free images, each at least one window large, uint8.
+        config: geometry and training settings.
+
+    Returns:
+        The detector and the sample counts.
+    """
+    if not positives or not negative_images:
+        raise DatasetError(f"training needs positive patches and negative images, got {len(positives)} and "
+                           f"{len(negative_images)}: add the missing kind")
+    X_pos = [hog_descriptor(p, config) for p in positives]
+    if config.flip_positives:
+        X_pos += [hog_descriptor(np.ascontiguousarray(p[:, ::-1]), config) for p in positives]
+    rng = np.random.default_rng(config.seed)
+    seen: set[tuple[int, int, int, int]] = set()
+    X_neg: list[np.ndarray] = []
+    for k, image in enumerate(negative_images):
+        levels = [blocks for _, _, blocks in _levels(image, config)]
+        keys = [(k, lv, wy, wx) for lv, blocks in enumerate(levels)
+                for wy, wx in np.ndindex(*_grid(blocks, config))]
+        if not keys:
+            raise DatasetError(f"negative image {k} {image.shape[:2]} holds no window of {config.min_window_px} "
+                               "px or more: use larger negative images or a smaller min_window_px")
+        for i in np.sort(rng.choice(len(keys), min(config.random_negatives_per_image, len(keys)), replace=False)):
+            seen.add(keys[i])
+            X_neg.append(_window_at(levels[keys[i][1]], keys[i][2], keys[i][3], config))
+    w, b = _fit(X_pos, X_neg, config, None)
+    added: list[int] = []
+    for _ in range(config.hard_negative_rounds):
+        hard = _hard_negatives(negative_images, w, b, seen, config)
+        added.append(len(hard))
+        if not hard:
+            break
+        X_neg += hard
+        w, b = _fit(X_pos, X_neg, config, (w, b))
+    return HogTraining(HogDetector(config, w, b), len(X_pos), len(X_neg), tuple(added))
+
+
+def _fit(X_pos: list[np.ndarray], X_neg: list[np.ndarray], cfg: HogConfig,
+         init: tuple[np.ndarray, float] | None) -> tuple[np.ndarray, float]:
+    X = np.vstack(X_pos + X_neg)
+    y = np.concatenate([np.ones(len(X_pos)), -np.ones(len(X_neg))])
+    return fit_linear_svm(X, y, cfg.svm_c, init)
+
+
+def _hard_negatives(images: Sequence[np.ndarray], w: np.ndarray, b: float,
+                    seen: set[tuple[int, int, int, int]], cfg: HogConfig) -> list[np.ndarray]:
+    """Best-scoring unseen negative windows above ``hard_negative_score``; marks them seen."""
+    found: list[tuple[float, tuple[int, int, int, int], np.ndarray]] = []
+    for k, image in enumerate(images):
+        for lv, (_, _, blocks) in enumerate(_levels(image, cfg)):
+            s = _scores(blocks, w, b, cfg)
+            for wy, wx in zip(*np.nonzero(s > cfg.hard_negative_score)):
+                key = (k, lv, int(wy), int(wx))
+                if key not in seen:
+                    found.append((float(s[wy, wx]), key, _window_at(blocks, int(wy), int(wx), cfg)))
+    found.sort(key=lambda t: (-t[0], t[1]))
+    found = found[:cfg.max_hard_negatives_per_round]
+    seen.update(key for _, key, _ in found)
+    return [x for _, _, x in found]
+
+
+# --- detection, storage, evaluation -----------------------------------------------------------------
+
+def detect(detector: HogDetector, image: np.ndarray) -> Detections:
+    """Sliding-window detection over the image pyramid, then NMS.
+
+    Window sizes ``min_window_px · pyramid_scale^k`` (input pixels) up to
+    ``max_window_px`` or the image; each level is the image resized so that
+    the window is ``win_size_px``, searched at ``win_stride_px`` steps.
+
+    Args:
+        detector: trained detector.
+        image: ``(H, W)`` or ``(H, W, 3)`` RGB uint8.
+
+    Returns:
+        Detections scoring above ``score_threshold`` that survive NMS at ``nms_iou``.
+    """
+    cfg = detector.config
+    boxes, scores = [], []
+    for sx, sy, blocks in _levels(image, cfg):
+        s = _scores(blocks, detector.weights, detector.bias, cfg)
+        wy, wx = np.nonzero(s > cfg.score_threshold)
+        step = cfg.win_stride_px
+        boxes.append(np.column_stack([wx * step * sx, wy * step * sy, np.full(len(wx), cfg.win_size_px * sx),
+                                      np.full(len(wx), cfg.win_size_px * sy)]))
+        scores.append(s[wy, wx])
+    all_boxes = np.vstack(boxes) if boxes else np.zeros((0, 4))
+    all_scores = np.concatenate(scores) if scores else np.zeros(0)
+    keep = non_max_suppression(all_boxes, all_scores, cfg.nms_iou)
+    return Detections(all_boxes[keep].reshape(-1, 4), all_scores[keep])
+
+
+def save_detector(detector: HogDetector, path: Path) -> Path:
+    """Write the detector as JSON (format, config, bias, weights; floats round-trip exactly); returns ``path``."""
+    write_json_atomic(Path(path), {"format": FORMAT, "config": dataclasses.asdict(detector.config),
+                                   "bias": float(detector.bias), "weights": detector.weights.tolist()})
+    return Path(path)
+
+
+def load_detector(path: Path) -> HogDetector:
+    """Read a detector written by :func:`save_detector`.
+
+    Raises:
+        DatasetError: missing, unreadable or not a binpick HOG detector, or weights of the wrong length.
+        ConfigError: the stored config is invalid.
+    """
+    path = Path(path)
+    try:
+        info: dict[str, Any] = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise DatasetError(f"{path} does not exist: train and save a detector first") from None
+    except (OSError, ValueError):
+        raise DatasetError(f"{path} is unreadable: save the detector again") from None
+    if not isinstance(info, dict) or info.get("format") != FORMAT:
+        raise DatasetError(f"{path} is not a binpick HOG detector ({FORMAT}): save the detector again")
+    fields = {f.name for f in dataclasses.fields(HogConfig)}
+    unknown = set(info.get("config", {})) - fields
+    if unknown:
+        raise ConfigError(f"{path}: unknown HogConfig fields {sorted(unknown)}; valid: {sorted(fields)}")
+    config = HogConfig(**info.get("config", {}))
+    weights = np.asarray(info.get("weights", []), dtype=np.float64)
+    if weights.shape != (config.descriptor_size,) or not isinstance(info.get("bias"), (int, float)):
+        raise DatasetError(f"{path} has {weights.size} weights and bias {info.get('bias')!r}; its config needs "
+                           f"{config.descriptor_size} and a number: save the detector again")
+    return HogDetector(config, weights, float(info["bias"]))
+
+
+def evaluate_detections(predictions: Sequence[Detections], ground_truth: Sequence[np.ndarray],
+                        iou_threshold: float = 0.5) -> DetectionMetrics:
+    """Precision and recall over images: predictions matched greedily, best score first, each to the
+    unmatched ground-truth box of highest IoU, a match needing IoU ≥ ``iou_threshold``.
+
+    Args:
+        predictions: one :class:`Detections` per image.
+        ground_truth: one ``(M, 4)`` array of true boxes per image.
+        iou_threshold: 0.5 (PASCAL VOC).
+    """
+    if len(predictions) != len(ground_truth):
+        raise ValueError(f"{len(predictions)} predictions for {len(ground_truth)} ground-truth images")
+    tp = fp = fn = 0
+    for det, gt in zip(predictions, ground_truth):
+        gt = np.asarray(gt, np.float64).reshape(-1, 4)
+        iou = box_iou(det.boxes, gt)
+        free = np.ones(len(gt), bool)
+        for i in np.argsort(-det.scores, kind="stable"):
+            cand = np.where(free, iou[i], -1.0) if len(gt) else np.zeros(0)
+            if len(cand) and cand.max() >= iou_threshold:
+                free[int(np.argmax(cand))] = False
+                tp += 1
+            else:
+                fp += 1
+        fn += int(free.sum())
+    return DetectionMetrics(tp, fp, fn, tp / (tp + fp) if tp + fp else 1.0, tp / (tp + fn) if tp + fn else 1.0)

@@ -1,0 +1,345 @@
+"""Seed 001 §4.2 at run time: a detection box and the two CNN outputs → the part's normal and position.
+
+Pipeline per detection (thesis Fig. 4.1): cut the box out of the image
+(:func:`crop_box_patch`, the same crop the training data used), run the normal
+CNN and the position CNN on the 64×64 patch, and turn their outputs into the
+part's pose with :func:`estimate_pose`.
+
+Network outputs
+---------------
+* Normal CNN: ``(3,)`` the part normal (not necessarily unit; normalised here)
+  in the *ray frame* of the box (:func:`box_ray_rotation`): the camera frame
+  turned by the smallest rotation that takes the optical axis onto the viewing
+  ray through the box centre. The thesis regresses the camera-frame normal of
+  eq 4.6 directly, but the patch does not show where in the image it was cut,
+  and a part seen off-axis looks like the same part seen on-axis with its
+  normal turned by the ray's angle (15° on average, up to 29°, over the pose
+  captures' views). On the 1,726-sample capture, the same network and
+  schedule reached a mean validation error of 15.2° on the camera-frame target
+  and 7.6° on the ray-frame one after 8 epochs (5.7° after 20); the
+  camera-frame run's train loss was as high as its validation loss: the error
+  is missing information, not overfitting. The ray frame
+  is known from the box, so ``n_camera = R_camera_ray · n_ray`` is exact, and
+  in it a rotation of the patch about its centre is a roll about the ray,
+  which is what the 8-fold augmentation's label rule assumes
+  (:mod:`binpick.synth.pose_augment`). The datasets keep the eq 4.6
+  camera-frame label; the training loader turns it.
+* Position CNN: ``(k_d, x_bo / w_b, y_bo / h_b)`` — ``k_d = d · w_b`` in m·px
+  (eq 4.19) as in the thesis, but the box-frame pixel of the part origin
+  ``(x_bo, y_bo)`` (eq 4.20, :mod:`binpick.perception.pose_labels`) *divided by
+  the box size*. The thesis's ``x_bo, y_bo`` are image pixels, which a network
+  that only sees the patch resized to 64×64 cannot know (the same patch comes
+  from a 60-px box and from a 200-px one); the fraction of the box it can see.
+  ``k_d`` needs no such change: it is ``w f / α`` (eq 4.13), a property of
+  the patch. :data:`POSITION_OUTPUT` names the three values.
+
+Frames and units: camera frame OpenCV (x right, y down, z forward), metres;
+boxes ``(x, y, w, h)`` pixels in ``cv2.Rect`` meaning; the part "origin" is
+the point the position labels were computed for (the pose captures use the
+centre of the part's top face, where the suction cup goes).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from binpick.errors import DatasetError, ImageError
+from binpick.geometry.camera import CameraIntrinsics
+from binpick.geometry.transforms import _check_T
+from binpick.perception.pose_labels import as_box, position_from_coefficients
+
+__all__ = [
+    "POSITION_OUTPUT",
+    "PoseEstimate",
+    "PoseEstimator",
+    "coefficients_from_target",
+    "crop_box_patch",
+    "estimate_pose",
+    "evaluate_occlusion_model",
+    "evaluate_pose_models",
+    "intrinsics_from_label",
+    "normal_angle_deg",
+    "position_target",
+    "square_box",
+]
+
+POSITION_OUTPUT = ("k_d_m_px", "x_bo_over_w", "y_bo_over_h")
+"""What the position CNN predicts (module docstring)."""
+
+
+def square_box(box: Sequence[float] | np.ndarray, scale: float = 1.0) -> np.ndarray:
+    """``(4,)`` the square box with the same centre as ``box`` and side ``scale · max(w, h)`` (pixels).
+
+    The pose CNNs' 8-fold augmentation and the HOG window assume square boxes.
+    """
+    x, y, w, h = as_box(box)
+    if not scale > 0:
+        raise ValueError(f"scale must be positive, got {scale}")
+    s = scale * max(w, h)
+    return np.array([x + (w - s) / 2.0, y + (h - s) / 2.0, s, s])
+
+
+def crop_box_patch(image: np.ndarray, box: Sequence[float] | np.ndarray, size: int = 64
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """The CNN input of one detection: the box rounded to whole pixels, cut out, resized to ``size``.
+
+    Pixels outside the image repeat the border (a box may stick out of the image).
+    Shrinking uses INTER_AREA, enlarging INTER_LINEAR (as the training loader resizes).
+
+    Args:
+        image: ``(H, W, C)`` or ``(H, W)`` image, uint8.
+        box: ``(x, y, w, h)`` pixels.
+        size: side of the square output, pixels (64 for the pose CNNs).
+
+    Returns:
+        ``(patch (size, size[, C]), box_used (4,) float64)``: ``box_used`` is the rounded box the
+        patch shows; position labels and estimates must use it, not ``box``.
+    """
+    if image.ndim not in (2, 3) or image.shape[0] < 1 or image.shape[1] < 1:
+        raise ImageError(f"image must be (H, W) or (H, W, C), got {image.shape}")
+    if int(size) != size or size < 1:
+        raise ValueError(f"size must be a positive integer number of pixels, got {size!r}")
+    b = as_box(box)
+    x, y = int(np.floor(b[0] + 0.5)), int(np.floor(b[1] + 0.5))
+    w, h = max(1, int(np.floor(b[2] + 0.5))), max(1, int(np.floor(b[3] + 0.5)))
+    H, W = image.shape[:2]
+    pad = max(0, -x, -y, x + w - W, y + h - H)
+    img = image
+    if pad:
+        img = cv2.copyMakeBorder(image, pad, pad, pad, pad, cv2.BORDER_REPLICATE)
+    crop = img[y + pad:y + pad + h, x + pad:x + pad + w]
+    if crop.shape[:2] != (size, size):
+        shrink = w >= size and h >= size
+        crop = cv2.resize(crop, (int(size), int(size)), interpolation=cv2.INTER_AREA if shrink else cv2.INTER_LINEAR)
+    return np.ascontiguousarray(crop.reshape((int(size), int(size)) + image.shape[2:])), \
+        np.array([x, y, w, h], dtype=np.float64)
+
+
+def position_target(coefficients: Sequence[float] | np.ndarray, box: Sequence[float] | np.ndarray) -> np.ndarray:
+    """Thesis coefficients ``(k_d, x_bo, y_bo)`` (m·px, px, px) → the position CNN's target
+    ``(k_d, x_bo / w, y_bo / h)``."""
+    c = np.asarray(coefficients, dtype=np.float64).reshape(3)
+    _, _, w, h = as_box(box)
+    return np.array([c[0], c[1] / w, c[2] / h])
+
+
+def coefficients_from_target(target: Sequence[float] | np.ndarray, box: Sequence[float] | np.ndarray) -> np.ndarray:
+    """Inverse of :func:`position_target`: ``(k_d, x_bo / w, y_bo / h)`` → ``(k_d, x_bo, y_bo)``."""
+    t = np.asarray(target, dtype=np.float64).reshape(3)
+    _, _, w, h = as_box(box)
+    return np.array([t[0], t[1] * w, t[2] * h])
+
+
+def box_ray_rotation(box: Sequence[float] | np.ndarray, intr: CameraIntrinsics) -> np.ndarray:
+    """``(3, 3)`` ``R_camera_ray``: the smallest rotation turning the optical axis ``(0, 0, 1)`` onto the
+    viewing ray through the box centre (lens distortion removed); its columns are the ray frame's axes
+    in the camera frame (the identity for a box centred on the principal point)."""
+    from binpick.geometry.camera import pixels_to_rays
+    from binpick.geometry.transforms import rotation_about_axis
+
+    x, y, w, h = as_box(box)
+    r = pixels_to_rays(np.array([[x - 0.5 + w / 2.0, y - 0.5 + h / 2.0]]), intr)[0]
+    r = r / np.linalg.norm(r)
+    axis = np.array([-r[1], r[0], 0.0])  # (0, 0, 1) × r
+    s = float(np.linalg.norm(axis))
+    return np.eye(3) if s < 1e-12 else rotation_about_axis(axis / s, float(np.arctan2(s, r[2])))
+
+
+def normal_angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``(N,)`` angle in degrees between rows of ``(N, 3)`` vectors (each normalised first)."""
+    a = np.asarray(a, np.float64).reshape(-1, 3)
+    b = np.asarray(b, np.float64).reshape(-1, 3)
+    na = a / np.maximum(np.linalg.norm(a, axis=1, keepdims=True), 1e-12)
+    nb = b / np.maximum(np.linalg.norm(b, axis=1, keepdims=True), 1e-12)
+    return np.degrees(np.arccos(np.clip(np.sum(na * nb, axis=1), -1.0, 1.0)))
+
+
+@dataclass(frozen=True, eq=False)
+class PoseEstimate:
+    """The estimated pose of one detected part.
+
+    Attributes:
+        box: ``(4,)`` the (rounded) detection box the patch was cut from, pixels.
+        coefficients: ``(3,)`` thesis position coefficients ``(k_d m·px, x_bo px, y_bo px)``.
+        normal_camera: ``(3,)`` unit part normal, camera frame.
+        p_camera_m: ``(3,)`` part origin, camera frame, metres.
+        normal_base: ``(3,)`` unit part normal, base frame.
+        p_base_m: ``(3,)`` part origin, base frame, metres.
+    """
+
+    box: np.ndarray
+    coefficients: np.ndarray
+    normal_camera: np.ndarray
+    p_camera_m: np.ndarray
+    normal_base: np.ndarray
+    p_base_m: np.ndarray
+
+
+def estimate_pose(normal_out: Sequence[float] | np.ndarray, position_out: Sequence[float] | np.ndarray,
+                  box: Sequence[float] | np.ndarray, intr: CameraIntrinsics,
+                  T_base_camera: np.ndarray) -> PoseEstimate:
+    """A part's pose from the two CNN outputs for one detection box (eq 4.6, 4.14–4.17).
+
+    Args:
+        normal_out: ``(3,)`` normal CNN output (the box's ray frame, :func:`box_ray_rotation`; normalised here).
+        position_out: ``(3,)`` position CNN output ``(k_d, x_bo / w, y_bo / h)`` (module docstring).
+        box: ``(x, y, w, h)`` the box the patch was cut from (``crop_box_patch``'s ``box_used``).
+        intr: intrinsics of the image the box is in (its distortion is removed).
+        T_base_camera: ``(4, 4)`` camera pose in the base frame when the image was taken.
+
+    Raises:
+        ValueError: the normal output is zero, or ``k_d`` is not positive.
+    """
+    n = np.asarray(normal_out, np.float64).reshape(3)
+    norm = np.linalg.norm(n)
+    if not np.isfinite(norm) or norm < 1e-9:
+        raise ValueError(f"the normal CNN output {n.tolist()} has no direction")
+    b = as_box(box)
+    n = box_ray_rotation(b, intr) @ (n / norm)
+    coeff = coefficients_from_target(position_out, b)
+    if not coeff[0] > 0:
+        raise ValueError(f"the position CNN gave k_d = {coeff[0]:.4g} m·px, which puts the part behind the camera: "
+                         "the model is untrained or the patch shows no part (check the detection)")
+    p = position_from_coefficients(coeff, intr, b)
+    T = _check_T(T_base_camera, "T_base_camera")
+    return PoseEstimate(b, coeff, n, p, T[:3, :3] @ n, T[:3, :3] @ p + T[:3, 3])
+
+
+class PoseEstimator:
+    """The normal and position CNNs of seed 001, loaded for inference (onnxruntime).
+
+    ``PoseEstimator.load(normal_dir, position_dir)``; ``estimate(image, boxes, intr, T_base_camera)``
+    → one :class:`PoseEstimate` per box.
+    """
+
+    def __init__(self, normal: Any, position: Any) -> None:
+        self.normal = normal
+        self.position = position
+        shape = normal.input_shape or (3, 64, 64)
+        self.patch_px = int(shape[1])
+
+    @classmethod
+    def load(cls, normal_dir: Path, position_dir: Path, threads: int = 1) -> PoseEstimator:
+        from binpick.models.predictor import Predictor
+
+        return cls(Predictor.load(Path(normal_dir), threads=threads), Predictor.load(Path(position_dir), threads=threads))
+
+    def predict_patches(self, patches: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(N, S, S, 3)`` uint8 patches → ``(normal (N, 3), position (N, 3))`` raw network outputs."""
+        x = self.normal.prepare(list(patches))
+        xp = x if self.position.input_size == self.normal.input_size else self.position.prepare(list(patches))
+        return self.normal(x), self.position(xp)
+
+    def estimate(self, image: np.ndarray, boxes: np.ndarray | Sequence[Sequence[float]], intr: CameraIntrinsics,
+                 T_base_camera: np.ndarray) -> list[PoseEstimate]:
+        """Poses of the parts in ``boxes`` (``(N, 4)`` pixels) of ``image`` (``(H, W, 3)`` RGB uint8)."""
+        boxes = np.asarray(boxes, np.float64).reshape(-1, 4)
+        if not len(boxes):
+            return []
+        cut = [crop_box_patch(image, b, self.patch_px) for b in boxes]
+        normals, positions = self.predict_patches(np.stack([c[0] for c in cut]))
+        return [estimate_pose(n, p, c[1], intr, T_base_camera) for n, p, c in zip(normals, positions, cut)]
+
+
+def intrinsics_from_label(label: dict[str, Any]) -> CameraIntrinsics:
+    """The :class:`CameraIntrinsics` stored in a pose-capture label line."""
+    d = label["intrinsics"]
+    return CameraIntrinsics(d["width"], d["height"], d["fx"], d["fy"], d["cx"], d["cy"], tuple(d["dist"]))
+
+
+def _stats(values: np.ndarray, tolerance: float, unit: str) -> dict[str, float]:
+    v = np.asarray(values, np.float64)
+    return {f"mean_{unit}": float(v.mean()), f"median_{unit}": float(np.median(v)),
+            f"p95_{unit}": float(np.percentile(v, 95)), f"max_{unit}": float(v.max()),
+            f"within_{tolerance:g}{unit}": float(np.mean(v <= tolerance))}
+
+
+def evaluate_pose_models(normal_dir: Path, position_dir: Path, data_dir: Path,
+                         indices: Sequence[int] | np.ndarray | None = None, threads: int = 1,
+                         normal_tolerance_deg: float = 7.0, position_tolerance_mm: float = 6.0) -> dict[str, Any]:
+    """Normal error (degrees) and position error (millimetres) of the two CNNs on a pose dataset.
+
+    Each sample's stored patch goes through both networks, the outputs through
+    :func:`estimate_pose` with the sample's box, intrinsics and camera pose, and
+    the result is compared with the truth the capture logged: the normal and the
+    part origin in the camera frame, and both in the base frame (the same
+    magnitudes: the camera-to-base transform is rigid, so base-frame errors are
+    reported only as a check).
+
+    Args:
+        normal_dir, position_dir: trained model folders (``binpick train normal|position``).
+        data_dir: a pose dataset (:func:`binpick.synth.pose_captures.capture_pose_dataset`), ideally
+            captured with another seed than the training data.
+        indices: samples to use (e.g. the trainer's validation split); None = all.
+        normal_tolerance_deg, position_tolerance_mm: the grip tolerance (thesis §3: ±7°, ±6 mm)
+            for the ``within_…`` shares.
+
+    Returns:
+        ``{"n", "normal": {mean_deg, median_deg, p95_deg, max_deg, within_7deg},
+        "position": {mean_mm, …, within_6mm}, "depth": {…mm}, "lateral": {…mm},
+        "base_frame": {"normal_mean_deg", "position_mean_mm"}, "ms_per_patch"}``.
+    """
+    import time
+
+    from binpick.training.data import load_images, read_index
+
+    index = read_index(Path(data_dir))
+    labels = list(index.labels)
+    if "normal" not in labels[0] or "position" not in labels[0]:
+        raise DatasetError(f"{data_dir} is not a pose dataset (no normal/position labels): capture one with "
+                           "binpick.synth.pose_captures.capture_pose_dataset")
+    est = PoseEstimator.load(normal_dir, position_dir, threads=threads)
+    sel = np.arange(len(labels)) if indices is None else np.asarray(indices, dtype=np.int64)
+    patches = load_images(index, (est.patch_px, est.patch_px))[sel]
+    t0 = time.perf_counter()
+    normals, positions = est.predict_patches(patches)
+    ms = 1e3 * (time.perf_counter() - t0) / max(len(sel), 1)
+    ang, ang_base, err, err_base, depth, lateral = [], [], [], [], [], []
+    for k, i in enumerate(sel):
+        lb = labels[int(i)]
+        T = np.asarray(lb["T_base_camera"], np.float64)
+        e = estimate_pose(normals[k], positions[k], lb["box_px"], intrinsics_from_label(lb), T)
+        n_true, p_true = np.asarray(lb["normal"]), np.asarray(lb["p_camera_m"])
+        ang.append(normal_angle_deg(e.normal_camera, n_true)[0])
+        ang_base.append(normal_angle_deg(e.normal_base, T[:3, :3] @ n_true)[0])
+        d = 1e3 * (e.p_camera_m - p_true)
+        err.append(np.linalg.norm(d))
+        err_base.append(1e3 * np.linalg.norm(e.p_base_m - (T[:3, :3] @ p_true + T[:3, 3])))
+        depth.append(abs(d[2]))
+        lateral.append(np.hypot(d[0], d[1]))
+    return {"n": len(sel), "normal": _stats(np.array(ang), normal_tolerance_deg, "deg"),
+            "position": _stats(np.array(err), position_tolerance_mm, "mm"),
+            "depth": _stats(np.array(depth), position_tolerance_mm, "mm"),
+            "lateral": _stats(np.array(lateral), position_tolerance_mm, "mm"),
+            "base_frame": {"normal_mean_deg": float(np.mean(ang_base)), "position_mean_mm": float(np.mean(err_base))},
+            "ms_per_patch": ms}
+
+
+def evaluate_occlusion_model(model_dir: Path, data_dir: Path, indices: Sequence[int] | np.ndarray | None = None,
+                             threads: int = 1) -> dict[str, Any]:
+    """Accuracy and confusion matrix (rows truth, columns prediction, order left/right/same) of the
+    occlusion CNN on an occlusion dataset (:func:`binpick.synth.pose_captures.capture_occlusion_dataset`)."""
+    from binpick.models.predictor import Predictor
+    from binpick.synth.pose_augment import OCCLUSION_LABELS
+    from binpick.training.data import load_images, read_index
+
+    index = read_index(Path(data_dir))
+    if "occlusion" not in index.labels[0]:
+        raise DatasetError(f"{data_dir} is not an occlusion dataset (no occlusion labels): capture one with "
+                           "binpick.synth.pose_captures.capture_occlusion_dataset")
+    pred = Predictor.load(Path(model_dir), threads=threads)
+    sel = np.arange(len(index.labels)) if indices is None else np.asarray(indices, dtype=np.int64)
+    size = pred.input_size or (32, 32)
+    probs = pred(pred.prepare(list(load_images(index, size)[sel])))
+    truth = np.array([OCCLUSION_LABELS.index(index.labels[int(i)]["occlusion"]) for i in sel])
+    guess = probs.argmax(axis=1)
+    confusion = np.zeros((3, 3), dtype=np.int64)
+    np.add.at(confusion, (truth, guess), 1)
+    return {"n": len(sel), "accuracy": float(np.mean(truth == guess)), "labels": list(OCCLUSION_LABELS),
+            "confusion": confusion.tolist()}
