@@ -63,7 +63,14 @@ class UNetWatershedBenchConfig:
 
     @classmethod
     def quick(cls) -> UNetWatershedBenchConfig:
-        return cls(train_sizes=(20, 74), other_size_steps=0.5, test_bins=8, pick_episodes=2, pick_parts=10)
+        """Within 15 minutes from an empty cache: the U-Net at 288×224 (half the training time of the
+        default 384×304), 20 bins at half the steps, 8 held-out bins, 2 picking bins."""
+        from binpick.recipes.unet_models import UNetOnboardingConfig
+        from binpick.training.config import default_train_config
+
+        onb = UNetOnboardingConfig(train=default_train_config("unet", input_size=(288, 224)))
+        return cls(train_sizes=(20, 74), other_size_steps=0.5, test_bins=8, pick_episodes=2, pick_parts=10,
+                   recipe=UNetWatershedConfig(onboarding=onb))
 
 
 def run_unet_watershed_bench(cfg: UNetWatershedBenchConfig, say: Say = lambda _m: None,
