@@ -24,19 +24,21 @@ from binpick.synth.pose_augment import (
 )
 from binpick.synth.pose_captures import (
     CAMERA,
-    DetectorCaptureConfig,
-    OcclusionCaptureConfig,
     PoseCaptureConfig,
     camera_pose_for_pixel,
-    capture_detector_samples,
-    capture_occlusion_dataset,
     capture_pose_dataset,
-    load_detector_samples,
     mask_box,
-    occlusion_label,
     pose_cell_config,
     resting_pose,
     view_rotation,
+)
+from binpick.synth.scan_captures import (
+    DetectorCaptureConfig,
+    OcclusionCaptureConfig,
+    capture_detector_samples,
+    capture_occlusion_dataset,
+    load_detector_samples,
+    occlusion_label,
 )
 from binpick.training.data import read_index
 

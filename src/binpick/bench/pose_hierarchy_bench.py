@@ -61,13 +61,8 @@ from binpick.recipes.pose_hierarchy import (
     run_pose_hierarchy,
     top_face_centres,
 )
-from binpick.synth.pose_captures import (
-    CAMERA,
-    DEFAULT_PART,
-    mask_box,
-    occlusion_label,
-    resting_pose,
-)
+from binpick.synth.pose_captures import CAMERA, DEFAULT_PART, mask_box, resting_pose
+from binpick.synth.scan_captures import occlusion_label
 
 __all__ = [
     "PAPER", "PoseHierarchyBenchConfig", "run_pose_hierarchy_bench", "expected_performance", "scenario_rates",
@@ -137,10 +132,10 @@ class PoseHierarchyBenchConfig:
     def quick(cls) -> PoseHierarchyBenchConfig:
         """Small captures, short training and a few bins: within 15 minutes on the 2-core CPU."""
         from binpick.recipes.pose_hierarchy import PoseHierarchyOnboardingConfig
-        from binpick.synth.pose_captures import (
+        from binpick.synth.pose_captures import PoseCaptureConfig
+        from binpick.synth.scan_captures import (
             DetectorCaptureConfig,
             OcclusionCaptureConfig,
-            PoseCaptureConfig,
         )
         from binpick.training.config import default_train_config
 
@@ -365,7 +360,7 @@ class TruthPerception:
 
     Detections: square boxes (× 1.1, as the captures) of the parts at least ``min_visible`` visible in the
     frame's camera; poses: their true top-face centres and normals; occlusion: the cell's occlusion
-    relations (:func:`binpick.synth.pose_captures.occlusion_label`). Valid for the frame last captured
+    relations (:func:`binpick.synth.scan_captures.occlusion_label`). Valid for the frame last captured
     (nothing moves between a capture and the questions about it).
     """
 
@@ -526,7 +521,8 @@ def run_pose_hierarchy_bench(cfg: PoseHierarchyBenchConfig, say: Say = lambda _m
     """Every measurement of the module docstring; ``on_stage`` gets the partial result after the model
     scores and timings and after each scenario's picks."""
     from binpick.perception.pose_estimate import evaluate_pose_models
-    from binpick.synth.pose_captures import capture_pose_dataset, load_detector_samples
+    from binpick.synth.pose_captures import capture_pose_dataset
+    from binpick.synth.scan_captures import load_detector_samples
 
     t0 = time.perf_counter()
     stage = on_stage or (lambda _r: None)

@@ -324,7 +324,7 @@ def evaluate_pose_models(normal_dir: Path, position_dir: Path, data_dir: Path,
 def evaluate_occlusion_model(model_dir: Path, data_dir: Path, indices: Sequence[int] | np.ndarray | None = None,
                              threads: int = 1) -> dict[str, Any]:
     """Accuracy and confusion matrix (rows truth, columns prediction, order left/right/same) of the
-    occlusion CNN on an occlusion dataset (:func:`binpick.synth.pose_captures.capture_occlusion_dataset`)."""
+    occlusion CNN on an occlusion dataset (:func:`binpick.synth.scan_captures.capture_occlusion_dataset`)."""
     from binpick.models.predictor import Predictor
     from binpick.synth.pose_augment import OCCLUSION_LABELS
     from binpick.training.data import load_images, read_index
@@ -332,7 +332,7 @@ def evaluate_occlusion_model(model_dir: Path, data_dir: Path, indices: Sequence[
     index = read_index(Path(data_dir))
     if "occlusion" not in index.labels[0]:
         raise DatasetError(f"{data_dir} is not an occlusion dataset (no occlusion labels): capture one with "
-                           "binpick.synth.pose_captures.capture_occlusion_dataset")
+                           "binpick.synth.scan_captures.capture_occlusion_dataset")
     pred = Predictor.load(Path(model_dir), threads=threads)
     sel = np.arange(len(index.labels)) if indices is None else np.asarray(indices, dtype=np.int64)
     size = pred.input_size or (32, 32)

@@ -53,12 +53,8 @@ from binpick.perception.hog_detector import HogConfig, HogDetector
 from binpick.perception.pose_estimate import PoseEstimate, PoseEstimator
 from binpick.recipes.onboarding import cache_root, part_identity
 from binpick.recipes.run_report import bin_empty, finish_report
-from binpick.synth.pose_captures import (
-    DetectorCaptureConfig,
-    OcclusionCaptureConfig,
-    PoseCaptureConfig,
-    grasp_point_part,
-)
+from binpick.synth.pose_captures import PoseCaptureConfig, grasp_point_part
+from binpick.synth.scan_captures import DetectorCaptureConfig, OcclusionCaptureConfig
 from binpick.training.config import TrainConfig, default_train_config
 
 __all__ = [
@@ -179,10 +175,8 @@ def pose_hierarchy_key(cell_cfg: SimCellConfig, cfg: PoseHierarchyOnboardingConf
 def onboard_pose_hierarchy(cell_cfg: SimCellConfig, cfg: PoseHierarchyOnboardingConfig, say: Say = lambda _m: None,
                            root: Path | None = None) -> PoseHierarchyModels:
     """The detector and CNNs of ``cell_cfg``'s one part: from the cache, or captured and trained now (resumable)."""
-    from binpick.synth.pose_captures import (
-        capture_occlusion_dataset,
-        capture_pose_dataset,
-    )
+    from binpick.synth.pose_captures import capture_pose_dataset
+    from binpick.synth.scan_captures import capture_occlusion_dataset
     from binpick.training.trainer import train_model
 
     part = _part_of(cell_cfg)
@@ -220,7 +214,7 @@ def _detector(models: PoseHierarchyModels, cell_cfg: SimCellConfig, part: str, c
         save_detector,
         train_detector,
     )
-    from binpick.synth.pose_captures import (
+    from binpick.synth.scan_captures import (
         capture_detector_samples,
         load_detector_samples,
     )

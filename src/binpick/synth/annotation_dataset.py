@@ -9,7 +9,6 @@ Images without annotations, or that cannot be read, are skipped and counted.
 from __future__ import annotations
 
 import hashlib
-import json
 import logging
 from pathlib import Path
 

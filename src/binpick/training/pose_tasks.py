@@ -129,7 +129,7 @@ def load_occlusion(index: DatasetIndex, config: TrainConfig, train_idx: np.ndarr
     labels = list(index.labels)
     if "occlusion" not in labels[0]:
         raise DatasetError(f"{index.root} has no occlusion labels, so it is not an occlusion dataset: capture one "
-                           "with binpick.synth.pose_captures.capture_occlusion_dataset")
+                           "with binpick.synth.scan_captures.capture_occlusion_dataset")
     classes = np.asarray([OCCLUSION_LABELS.index(lb["occlusion"]) for lb in labels], np.int64)
     counts = np.bincount(classes[np.asarray(train_idx, np.int64)], minlength=len(OCCLUSION_LABELS))
     return load_images(index, (s, s)), classes, {"labels": list(OCCLUSION_LABELS),
