@@ -99,7 +99,7 @@ def test_quick_config_is_small_and_overridable():
     from binpick.config_override import apply_overrides
 
     q = PoseHierarchyBenchConfig.quick()
-    assert q.episodes * q.parts_per_bin <= 10 and q.recipe.onboarding.pose_capture.n_samples <= 400
+    assert q.episodes * q.parts_per_bin <= 10 and q.recipe.onboarding.pose_capture.n_samples <= 600
     full = PoseHierarchyBenchConfig()
     assert full.episodes * full.parts_per_bin >= 100 and full.recipe.onboarding.pose_capture.n_samples == 1726
     assert apply_overrides(q, ["episodes=1", "recipe.controller.delta_m=0.35"]).recipe.controller.delta_m == 0.35

@@ -23,10 +23,12 @@ from binpick.control.pose_hierarchy import (
     Selection,
     alignment_error,
     alignment_pose,
+    fuse_estimates,
     is_upside_down,
     merge_views,
     scan_views,
     select_highest,
+    track_detection,
     unoccluded,
 )
 from binpick.geometry.camera import CameraIntrinsics
@@ -169,6 +171,37 @@ def test_alignment_pose_is_aligned_and_errors_measure_the_offset():
     tilted = T.copy()
     tilted[:3, :3] = T[:3, :3] @ rotation_about_axis(np.array([1.0, 0.0, 0.0]), np.radians(6.0))
     assert alignment_error(tilted, e, 0.3)[1] == pytest.approx(6.0)
+
+
+def _boxed(box, p=(0.0, 0.0, 0.4)) -> PoseEstimate:
+    return dataclasses.replace(_est(p), box=np.asarray(box, float))
+
+
+def test_tracking_picks_the_box_at_the_previous_estimates_pixel():
+    T = np.eye(4)  # camera at the base origin looking along base z
+    frame = Frame(CAMERA, np.zeros((480, 640, 3), np.uint8), None, INTR, T, 0.0)
+    previous = _est((0.0, 0.0, 0.4))  # projects to the principal point (319.5, 239.5)
+    near = _boxed((300, 220, 60, 60))  # centre (330, 250): 15 px away
+    far = _boxed((100, 100, 60, 60))
+    assert track_detection(frame, [far, None, near], previous, 0.5) == 2
+    assert track_detection(frame, [far], previous, 0.5) is None
+    assert track_detection(frame, [_boxed((330, 250, 20, 20))], previous, 0.5) is None  # 20 px, box 20: too far
+    assert track_detection(frame, [], previous, 0.5) is None
+
+
+def test_fusion_weights_near_views_and_renormalises():
+    T = np.eye(4)
+    a = _est((0.0, 0.0, 0.6), (0.2, 0.0, 1.0))
+    b = _est((0.03, 0.0, 0.3), (-0.2, 0.0, 1.0))
+    f = fuse_estimates([a, b], T)
+    w = np.array([1 / 0.36, 1 / 0.09])
+    assert f.p_base_m[0] == pytest.approx(0.03 * w[1] / w.sum())
+    assert np.linalg.norm(f.normal_base) == pytest.approx(1.0)
+    assert f.normal_base[0] < 0  # the nearer view weighs 4 ×
+    np.testing.assert_allclose(f.p_camera_m, f.p_base_m)  # camera = base here
+    assert f.box is b.box and fuse_estimates([a], T) is a
+    with pytest.raises(ValueError):
+        fuse_estimates([], T)
 
 
 def test_scan_takes_two_views_only_when_one_does_not_cover_the_bin():

@@ -26,7 +26,15 @@ CASES = {
     "position": ({"input_size": 16, "filters": [4, 4, 8], "out_offset": [40.0, 0.5, 0.5],
                   "out_scale": [5.0, 0.1, 0.1]}, (3, 16, 16)),
     "occlusion": ({"input_size": 16, "filters": [4, 8]}, (3, 16, 16)),
+    "grasp": ({"input_size": 64, "conv_widths": [4, 8, 8, 8, 8], "fc_widths": [16, 8]}, (3, 64, 64)),
+    "mask_rcnn": ({"num_classes": 3, "min_size": 32, "max_size": 48, "widths": [4, 4, 8, 8], "fpn_channels": 8,
+                   "box_head_dim": 16, "mask_head_channels": [8]}, (3, 32, 48)),
 }
+
+# torchvision-style detectors: a list of images in, per-image dicts out, the loss dict only with targets.
+# The storage round trip below applies; forward/backward with targets is in test_models_mask_rcnn.py, and
+# they have no ONNX export (data-dependent detection post-processing) nor tensor Predictor.
+DETECTORS = {"mask_rcnn": "tests/models/test_models_mask_rcnn.py"}
 
 
 def test_every_registered_model_has_a_test_case():
@@ -38,6 +46,8 @@ def _expected_shape(name, model, batch, shape):
         return (batch, model.config["out_dim"])
     if name == "occlusion":
         return (batch, model.config["n_classes"])
+    if name == "grasp":
+        return (batch, model.config["n_outputs"])
     return (batch, 2) if name == "locator" else (batch, model.config["n_classes"], shape[1], shape[2])
 
 
@@ -52,6 +62,8 @@ class TestModel:
         return torch.from_numpy(np.random.default_rng(1).random((batch, *shape), dtype=np.float32))
 
     def test_forward_backward_and_shapes(self, name):
+        if name in DETECTORS:
+            pytest.skip(f"a detector trains on targets: see {DETECTORS[name]}")
         model, _, shape = self._model(name)
         x = self._x(shape)
         out = model(x)
@@ -73,9 +85,15 @@ class TestModel:
         loaded = load_model(tmp_path)
         x = self._x(shape)
         with torch.no_grad():
-            assert torch.equal(model(x), loaded(x))
+            if name in DETECTORS:
+                for a, b in zip(model(list(x)), loaded(list(x)), strict=True):
+                    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+            else:
+                assert torch.equal(model(x), loaded(x))
 
     def test_onnx_matches_torch(self, name, tmp_path):
+        if name in DETECTORS:
+            pytest.skip("detectors are not exported to ONNX (see binpick.models.mask_rcnn)")
         import onnxruntime as ort
 
         model, _, shape = self._model(name)
@@ -88,6 +106,8 @@ class TestModel:
         np.testing.assert_allclose(got, want, atol=1e-4, rtol=0)
 
     def test_predictor_backends_agree(self, name, tmp_path):
+        if name in DETECTORS:
+            pytest.skip("detectors run through binpick.perception.mask_ap.predict_instances, not Predictor")
         model, _, shape = self._model(name)
         save_model(model.eval(), tmp_path, shape)
         export_onnx(model, tmp_path / "model.onnx", shape)

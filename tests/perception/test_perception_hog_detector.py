@@ -67,7 +67,7 @@ def _scene(rng: np.random.Generator, size: int = 200, parts: int = 3) -> tuple[n
 
 
 CONFIG = HogConfig(min_window_px=40, max_window_px=72, pyramid_scale=1.15, svm_c=0.01, hard_negative_rounds=2,
-                   random_negatives_per_image=40, score_threshold=0.0, nms_iou=0.3)
+                   random_negatives_per_image=40, score_threshold=0.0, nms_iou=0.3, rotate_positives=False)
 
 
 @pytest.fixture(scope="module")
@@ -86,6 +86,39 @@ def test_detects_held_out_parts(trained):
     m = evaluate_detections(preds, [gt for _, gt in scenes], iou_threshold=0.5)
     assert m.true_positives + m.false_negatives == 24
     assert m.recall >= 0.8 and m.precision >= 0.8, m
+
+
+def test_positive_variants_are_quarter_turns_and_mirrors():
+    from binpick.perception.hog_detector import _positive_variants
+
+    p = np.arange(12, dtype=np.uint8).reshape(3, 4)
+    out = _positive_variants([p], HogConfig())
+    assert len(out) == 8 and all(o.flags["C_CONTIGUOUS"] for o in out)
+    np.testing.assert_array_equal(out[1], np.rot90(p))
+    np.testing.assert_array_equal(out[5], np.rot90(p)[:, ::-1])
+    assert len(_positive_variants([p], HogConfig(rotate_positives=False, flip_positives=False))) == 1
+
+
+def test_scene_hard_negatives_keep_away_from_every_part():
+    from binpick.perception.hog_detector import _hard_negatives, _levels
+
+    cfg = HogConfig(min_window_px=64, max_window_px=96, pyramid_scale=1.5, hard_negative_score=-1.0,
+                    max_hard_negatives_per_round=10_000)
+    img = _finish(_background(np.random.default_rng(3), 160, 192), np.random.default_rng(4))
+    part = np.array([[40.0, 30.0, 70.0, 70.0]])
+    zero = np.zeros(cfg.blocks_per_window ** 2 * cfg.block_length)
+    seen_free: set = set()
+    seen_scene: set = set()
+    n_free = len(_hard_negatives([(img, None)], zero, 0.0, seen_free, cfg))  # every window scores 0 > -1
+    n_scene = len(_hard_negatives([(img, part)], zero, 0.0, seen_scene, cfg))
+    assert 0 < n_scene < n_free
+    scales = [(sx, sy) for sx, sy, _ in _levels(img, cfg)]
+    for _, lv, wy, wx in seen_scene:
+        sx, sy = scales[lv]
+        box = np.array([wx * cfg.win_stride_px * sx, wy * cfg.win_stride_px * sy, 64 * sx, 64 * sy])
+        assert box_iou(box, part)[0, 0] < cfg.scene_negative_iou
+    assert any(box_iou(np.array([wx * 8 * scales[lv][0], wy * 8 * scales[lv][1], 64 * scales[lv][0],
+                                 64 * scales[lv][1]]), part)[0, 0] >= 0.3 for _, lv, wy, wx in seen_free)
 
 
 def test_save_load_round_trip_gives_identical_scores(trained, tmp_path):

@@ -61,3 +61,17 @@ def test_normal_angle():
 
 def test_the_ray_frame_is_the_camera_frame_at_the_principal_point():
     np.testing.assert_allclose(box_ray_rotation([259.5, 179.5, 121, 121], INTR), np.eye(3), atol=1e-12)
+
+
+def test_symmetry_averaging_maps_each_output_back():
+    from binpick.perception.pose_estimate import _average_back
+    from binpick.synth.pose_augment import SYMMETRIES, transform_normal, transform_position
+
+    n_true = np.array([0.3, -0.2, 0.93])
+    p_true = np.array([25.0, 0.62, 0.41])  # k_d, x_bo / w, y_bo / h
+    # what an equivariant network answers on each transformed patch: the transformed labels
+    normals = np.array([[transform_normal(g, n_true)] for g in SYMMETRIES])
+    positions = np.array([[transform_position(g, p_true, 1.0)] for g in SYMMETRIES])
+    n, p = _average_back(SYMMETRIES, normals, positions)
+    np.testing.assert_allclose(n[0] / np.linalg.norm(n[0]), n_true / np.linalg.norm(n_true), atol=1e-12)
+    np.testing.assert_allclose(p[0], p_true, atol=1e-12)

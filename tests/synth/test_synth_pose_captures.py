@@ -42,7 +42,8 @@ from binpick.synth.scan_captures import (
 )
 from binpick.training.data import read_index
 
-CFG = PoseCaptureConfig(n_samples=6, views_per_placement=3, save_frames=True, lights=("strong", "mixed"), seed=5)
+CFG = PoseCaptureConfig(n_samples=6, views_per_placement=3, save_frames=True, lights=("strong", "mixed"), seed=5,
+                        neighbours=(2, 3))
 
 
 def _rgb(path):
@@ -78,6 +79,16 @@ def test_pose_labels_match_the_truth_recomputed_independently(captured):
         patch, used = crop_box_patch(frame, lb["box_px"], 64)
         np.testing.assert_array_equal(used, lb["box_px"])
         np.testing.assert_array_equal(patch, _rgb(captured / lb["file"]))
+
+
+def test_neighbours_lie_around_the_part_and_never_hide_it(captured):
+    index = read_index(captured)
+    for lb in index.labels:
+        frame = _rgb(captured / lb["frame"])
+        r, g, b = (frame[..., k].astype(int) for k in range(3))
+        n, _, stats, _ = cv2.connectedComponentsWithStats(((g > r + 40) & (g > b + 40)).astype(np.uint8))
+        assert sum(stats[1:, cv2.CC_STAT_AREA] > 300) >= 2, "the part and at least one neighbour in view"
+        assert lb["visible_px"] > 0
 
 
 def test_same_seed_same_bytes_resume_and_other_config_refused(captured, tmp_path):
@@ -171,10 +182,13 @@ def test_occlusion_labels_agree_with_the_cells_visibility(tmp_path):
 
 def test_detector_samples_positives_and_part_free_negatives(tmp_path):
     out = capture_detector_samples(tmp_path / "hog", DetectorCaptureConfig(n_scenes=1, n_parts=(6, 6), seed=1))
-    pos, neg, frames, boxes = load_detector_samples(out)
+    samples = load_detector_samples(out)
+    pos, neg, frames, boxes = samples.positives, samples.negatives, samples.frames, samples.boxes
     assert pos and all(p.shape == (64, 64, 3) for p in pos)
     assert len(neg) == len(frames) == 1 and neg[0].shape == frames[0].shape == (480, 640, 3)
     assert boxes[0].shape[1] == 4 and len(boxes[0]) >= len(pos)
+    assert len(samples.part_boxes[0]) >= len(boxes[0])  # every visible part, partly hidden ones too
+    assert samples.scenes[0][0] is frames[0]
 
     def green(img):
         r, g, b = (img[..., k].astype(int) for k in range(3))

@@ -66,17 +66,17 @@ def test_resume_continues_from_the_saved_epoch(toy, tmp_path, monkeypatch):
     cfg = _locator_cfg(epochs=3)
     straight = train_model("locator", toy, tmp_path / "a", cfg, progress=False)
 
-    real_save = trainer_mod._save_checkpoint
+    real_save = trainer_mod.save_checkpoint
 
     def save_then_die(path, state):
         real_save(path, state)
         if state["epoch"] == 2:
             raise KeyboardInterrupt
 
-    monkeypatch.setattr(trainer_mod, "_save_checkpoint", save_then_die)
+    monkeypatch.setattr(trainer_mod, "save_checkpoint", save_then_die)
     with pytest.raises(KeyboardInterrupt):
         train_model("locator", toy, tmp_path / "b", cfg, progress=False)
-    monkeypatch.setattr(trainer_mod, "_save_checkpoint", real_save)
+    monkeypatch.setattr(trainer_mod, "save_checkpoint", real_save)
     assert load_checkpoint(tmp_path / "b" / "checkpoint.pt")["epoch"] == 2
 
     epochs_run = []

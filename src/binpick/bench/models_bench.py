@@ -39,6 +39,30 @@ def _model_kwargs(name: str, shape: tuple[int, int, int]) -> dict[str, Any]:
 
 
 
+def _torch_detector_row(name: str, repeats: int) -> dict[str, Any]:
+    """Batch-1 eval-mode latency of a detector (e.g. ``mask_rcnn``) through torch at its default size,
+    untrained (random weights give the same work up to the number of boxes kept), 1 and 2 threads."""
+    import torch
+
+    from binpick.models.registry import build_model
+
+    torch.manual_seed(0)
+    model = build_model(name).eval()
+    w, h = model.config.get("max_size", 320), model.config.get("min_size", 256)
+    x = [torch.rand(3, h, w)]
+    row: dict[str, Any] = {"params": int(sum(p.numel() for p in model.parameters())), "input_shape": [3, h, w],
+                           "backend": "torch"}
+    prev = torch.get_num_threads()
+    try:
+        for threads, key in ((1, "ms_1thread"), (2, "ms_2threads")):
+            torch.set_num_threads(threads)
+            with torch.inference_mode():
+                row[key] = median_ms(lambda: model(x), repeats, 1)
+    finally:
+        torch.set_num_threads(prev)
+    return row
+
+
 def bench_models(repeats: int = 300, warmup: int = 30,
                  progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """``{name: {"ms_1thread", "ms_2threads", "params", "input_shape"}}`` plus a ``"_meta"`` entry.
@@ -50,13 +74,16 @@ def bench_models(repeats: int = 300, warmup: int = 30,
 
     from binpick.models.onnx_export import ONNX_FILE, export_onnx
     from binpick.models.predictor import Predictor
-    from binpick.models.registry import build_model, model_names
+    from binpick.models.registry import LAZY_MODELS, build_model, model_names
     from binpick.models.storage import save_model
 
     out: dict[str, Any] = {}
     for name in model_names():
         if progress:
             progress(name)
+        if name in LAZY_MODELS:  # detectors: no ONNX export (data-dependent post-processing); torch timing
+            out[name] = _torch_detector_row(name, max(repeats // 30, 5))
+            continue
         shape = working_input_shape(name)
         torch.manual_seed(0)
         model = build_model(name, **_model_kwargs(name, shape)).eval()

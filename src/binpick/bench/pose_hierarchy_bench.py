@@ -141,8 +141,8 @@ class PoseHierarchyBenchConfig:
 
         onb = PoseHierarchyOnboardingConfig(
             detector_capture=DetectorCaptureConfig(n_scenes=8), detector_test_scenes=2,
-            pose_capture=PoseCaptureConfig(n_samples=400), occlusion_capture=OcclusionCaptureConfig(n_scenes=12),
-            normal=default_train_config("normal", epochs=15), position=default_train_config("position", epochs=15),
+            pose_capture=PoseCaptureConfig(n_samples=600), occlusion_capture=OcclusionCaptureConfig(n_scenes=12),
+            normal=default_train_config("normal", epochs=25), position=default_train_config("position", epochs=25),
             occlusion=default_train_config("occlusion", epochs=10))
         return cls(episodes=2, parts_per_bin=5, heldout_pose_samples=60, timing_repeats=50, hog_repeats=3,
                    recipe=PoseHierarchyRecipeConfig(onboarding=onb, max_attempts=12))
@@ -535,11 +535,11 @@ def run_pose_hierarchy_bench(cfg: PoseHierarchyBenchConfig, say: Say = lambda _m
     held = capture_pose_dataset(work / f"heldout-{cfg.heldout_pose_samples}-seed{cfg.heldout_seed}",
                                 dataclasses.replace(onb.pose_capture, n_samples=cfg.heldout_pose_samples,
                                                     seed=cfg.heldout_seed), cell_cfg, cfg.part, say)
-    errors = evaluate_pose_models(models.normal, models.position, held, threads=cfg.recipe.threads)
+    errors = evaluate_pose_models(models.normal, models.position, held, threads=cfg.recipe.threads, tta=cfg.recipe.tta)
     say("timing the CNNs and the HOG detector")
     timings = model_timings({k: models.model_dir(k) for k in CNN_KINDS}, cfg.timing_repeats, cfg.recipe.threads)
-    _, _, frames, _ = load_detector_samples(models.detector_data,
-                                            slice(onb.detector_capture.n_scenes - onb.detector_test_scenes, None))
+    frames = load_detector_samples(models.detector_data,
+                                   slice(onb.detector_capture.n_scenes - onb.detector_test_scenes, None)).frames
     metrics = done["metrics"]
     res: dict[str, Any] = {
         "paper": PAPER, "config": dataclasses.asdict(cfg), "models": str(models.root),

@@ -13,10 +13,11 @@ __all__ = ["bench_picks"]
 
 
 def bench_picks(parts: tuple[str, ...], n_parts: int, episodes: int, seed: int, policy: Callable,
-                lights: tuple[str, ...] = ("strong", "weak", "mixed"), contamination: bool = False) -> dict:
-    """Empty ``episodes`` bins (seeds ``seed + 5000 + i``, each in a light drawn from ``lights``) with
-    ``policy`` (see :func:`binpick.control.pick_run.run_episodes`); returns the run's summary plus
-    ``lights`` and ``records``."""
+                lights: tuple[str, ...] = ("strong", "weak", "mixed"), contamination: bool = False,
+                prepare_cell: Callable[[SimCellConfig], SimCellConfig] | None = None) -> dict:
+    """Empty ``episodes`` bins (seeds ``seed + 5000 + i``, each in a light drawn from ``lights``; the cell's
+    config passed through ``prepare_cell``, e.g. the recipe's tool and sensors) with ``policy`` (see
+    :func:`binpick.control.pick_run.run_episodes`); returns the run's summary plus ``lights`` and ``records``."""
     from binpick.control.pick_run import run_episodes
     from binpick.recipes.summary import recipe_summary
 
@@ -25,8 +26,8 @@ def bench_picks(parts: tuple[str, ...], n_parts: int, episodes: int, seed: int, 
     light_of = {s: lights[int(rng.integers(len(lights)))] for s in seeds}
 
     def make_cell(s: int) -> SimCell:
-        return SimCell(SimCellConfig(parts=parts, n_parts=n_parts, seed=s, light=light_of[s],
-                                     contamination=contamination))
+        cfg = SimCellConfig(parts=parts, n_parts=n_parts, seed=s, light=light_of[s], contamination=contamination)
+        return SimCell(prepare_cell(cfg) if prepare_cell else cfg)
 
     result = recipe_summary(run_episodes(make_cell, seeds, None, n_parts, {"lights": light_of}, policy))
     return {**result["summary"], "lights": light_of, "records": result["records"]}

@@ -112,14 +112,7 @@ def unet_watershed(
 ) -> None:
     """Seed 002 in the cell: validation/test mean IoU, Table 2 instance F1, pick-point error, picks, sorting,
     and the same against the number of training images."""
-    ensure_offscreen_gl()
-    from binpick.bench.unet_watershed_bench import UNetWatershedBenchConfig, run_unet_watershed_bench
-    from binpick.bench.unet_watershed_tables import markdown_tables, write_bench_report
-    from binpick.config_override import apply_overrides
-
-    cfg = UNetWatershedBenchConfig.quick() if quick else UNetWatershedBenchConfig()
-    _run_staged_bench(json_out, apply_overrides(cfg, list(overrides or [])), run_unet_watershed_bench,
-                      markdown_tables, write_bench_report)
+    _run_staged_bench(json_out, "unet_watershed", "UNetWatershedBenchConfig", quick, overrides)
 
 
 @bench_app.command("pose-hierarchy")
@@ -133,25 +126,43 @@ def pose_hierarchy(
 ) -> None:
     """Seed 001 in the cell: success with horizontal and with inclined parts, selection phase, eq (7.1),
     missed occlusions, pose errors, per-model ms / memory / training time, HOG time."""
-    ensure_offscreen_gl()
-    from binpick.bench.pose_hierarchy_bench import PoseHierarchyBenchConfig, run_pose_hierarchy_bench
-    from binpick.bench.pose_hierarchy_tables import markdown_tables, write_bench_report
+    _run_staged_bench(json_out, "pose_hierarchy", "PoseHierarchyBenchConfig", quick, overrides)
+
+
+@bench_app.command("selfsup-grasp")
+@friendly_errors
+def selfsup_grasp(
+    json_out: Annotated[Path, typer.Option("--json", help="Where to write the results.")],
+    quick: Annotated[bool, typer.Option("--quick", help="Small captures, short training, few scenes (within 15 "
+                                                        "minutes).")] = False,
+    overrides: Annotated[list[str] | None, typer.Option(
+        "--set", help="Override a bench config field, e.g. --set test_scenes=4.")] = None,
+) -> None:
+    """Seed 003 in the cell: Table 3 (sampling methods), Table 4 (patches vs errors and time), mask AP,
+    grasp success in cluttered bins."""
+    _run_staged_bench(json_out, "selfsup_grasp", "SelfSupGraspBenchConfig", quick, overrides)
+
+
+def _run_staged_bench(json_out: Path, recipe: str, config_class: str, quick: bool, overrides: list[str] | None) -> None:
+    """Run the bench of ``recipe`` (``binpick.bench.<recipe>_bench``: ``config_class`` with its ``quick()``,
+    ``run_<recipe>_bench``; ``<recipe>_tables``: ``markdown_tables``, ``write_bench_report``), keeping the
+    partial result beside ``json_out`` while it runs (a long run that stops keeps what it measured),
+    then the JSON, markdown and page."""
+    import importlib
+
+    from binpick.atomic_io import write_json_atomic
     from binpick.config_override import apply_overrides
 
-    cfg = PoseHierarchyBenchConfig.quick() if quick else PoseHierarchyBenchConfig()
-    _run_staged_bench(json_out, apply_overrides(cfg, list(overrides or [])), run_pose_hierarchy_bench,
-                      markdown_tables, write_bench_report)
-
-
-def _run_staged_bench(json_out: Path, cfg, run, markdown_tables, write_bench_report) -> None:
-    """Run a recipe bench that reports stages: the partial result is kept beside ``json_out`` while
-    it runs (a long run that stops keeps what it measured), then the JSON, markdown and page."""
-    from binpick.atomic_io import write_json_atomic
-
+    ensure_offscreen_gl()
+    bench = importlib.import_module(f"binpick.bench.{recipe}_bench")
+    tables = importlib.import_module(f"binpick.bench.{recipe}_tables")
+    cls = getattr(bench, config_class)
+    cfg = apply_overrides(cls.quick() if quick else cls(), list(overrides or []))
     partial = json_out.with_name(json_out.stem + ".partial.json")
-    result = run(cfg, lambda m: console.print(f"[cyan]{m}"), on_stage=lambda r: write_json_atomic(partial, r))
+    result = getattr(bench, f"run_{recipe}_bench")(cfg, lambda m: console.print(f"[cyan]{m}"),
+                                                    on_stage=lambda r: write_json_atomic(partial, r))
     write_json_atomic(json_out, result)
     partial.unlink(missing_ok=True)
-    md, report = write_bench_report(result, json_out.parent)
-    results.print(markdown_tables(result))
+    md, report = tables.write_bench_report(result, json_out.parent)
+    results.print(tables.markdown_tables(result))
     results.print(f"{result['seconds']:.0f} s → {json_out}, {md}, {report}")

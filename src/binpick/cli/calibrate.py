@@ -1,4 +1,5 @@
-"""``binpick calibrate camera|stereo|handeye``: checkerboard calibrations with OpenCV."""
+"""``binpick calibrate camera|stereo|handeye``: checkerboard calibrations with OpenCV;
+``binpick calibrate color-depth``: seed 003's colour → depth pixel map, measured in the cell."""
 
 from __future__ import annotations
 
@@ -8,7 +9,13 @@ from typing import Annotated
 
 import typer
 
-from binpick.cli.common import console, friendly_errors, results
+from binpick.cli.common import (
+    SetOpt,
+    console,
+    ensure_offscreen_gl,
+    friendly_errors,
+    results,
+)
 from binpick.errors import ConfigError
 
 calibrate_app = typer.Typer(help="Calibrate cameras from checkerboard photos.", no_args_is_help=True)
@@ -147,3 +154,44 @@ def handeye(
     _write_json(json_out, out)
     t = he.T[:3, 3]
     results.print(f"T_tool_camera translation ({', '.join(f'{1e3 * v:.1f}' for v in t)}) mm over {len(he.used)} views")
+
+
+@calibrate_app.command("color-depth")
+@friendly_errors
+def color_depth(
+    out: Annotated[Path, typer.Option("--out", help="JSON file to write the map (l_x, l_y, b_x, b_y) to.")],
+    camera: Annotated[str, typer.Option("--camera", help="The RGB-D camera of the cell.")] = "overhead",
+    measurements: Annotated[int, typer.Option("--measurements", help="Placements of the plate (the paper: 10).")]
+    = 10,
+    method: Annotated[str, typer.Option("--method", help="Fit: paper (seed 003 §III-C) or lstsq.")] = "paper",
+    tilt_deg: Annotated[float, typer.Option("--tilt-deg", help="Turn the plate this far off the image axes "
+                                                               "(0: parallel, as the paper; 1.5 is more accurate).")]
+    = 0.0,
+    seed: Annotated[int, typer.Option("--seed", help="Draws the plate's placements.")] = 0,
+    overrides: SetOpt = None,
+) -> None:
+    """Seed 003 eq (1) in the simulated cell: a white plate held over the empty bin, its corners found in the
+    colour and the depth image at each placement (e.g. --set cameras.overhead.depth_size_px=[512,424])."""
+    ensure_offscreen_gl()
+    import dataclasses
+
+    from binpick.calibration.color_depth import (
+        calibrate_color_depth,
+        save_color_depth_calibration,
+    )
+    from binpick.cell.sim.cell import SimCell
+    from binpick.cell.sim.config import SimCellConfig
+    from binpick.config_override import apply_overrides
+
+    cfg = apply_overrides(dataclasses.replace(SimCellConfig(), n_parts=0), list(overrides or []))
+    cell = SimCell(cfg)
+    try:
+        with console.status(f"measuring the plate at {measurements} placements…"):
+            cal = calibrate_color_depth(cell, camera, measurements, method, seed=seed, tilt_deg=tilt_deg)
+    finally:
+        cell.rig.close()
+    save_color_depth_calibration(out, cal)
+    m = cal.cmap
+    results.print(f"l_x {m.l_x:.5f} l_y {m.l_y:.5f} b_x {m.b_x:.3f} b_y {m.b_y:.3f} (depth px per undistorted colour "
+                  f"px); residual rms {cal.residual_rms_px:.3f} max {cal.residual_max_px:.3f} depth px over "
+                  f"{len(cal.uv_color_px)} corners → {out}")

@@ -58,13 +58,15 @@ SetOpt = Annotated[
 
 
 def cell_config(parts: int, part: list[str] | None, light: str, seed: int, contamination: bool,
-                overrides: list[str] | None):
-    """The SimCellConfig the common options describe."""
+                overrides: list[str] | None, prepare=None):
+    """The SimCellConfig the common options describe; ``prepare`` (a recipe's, e.g. its tool) is applied
+    before the ``overrides``, which still win."""
     from binpick.cell.sim.config import SimCellConfig
     from binpick.config_override import apply_overrides
 
     cfg = SimCellConfig(parts=tuple(part or ("bracket",)), n_parts=parts, light=light, seed=seed,
                         contamination=contamination)
+    cfg = prepare(cfg) if prepare else cfg
     return apply_overrides(cfg, list(overrides or []))
 
 

@@ -14,7 +14,7 @@ from binpick.cli.common import (ContaminationOpt, LightOpt, PartOpt, PartsOpt, S
 @friendly_errors
 def run(
     json_out: Annotated[Path, typer.Option("--json", help="Where to write the run's JSON report.")],
-    recipe: Annotated[str, typer.Option("--recipe", help="Recipe: two-level, unet-watershed, pose-hierarchy.")] = "two-level",
+    recipe: Annotated[str, typer.Option("--recipe", help="Recipe: two-level, unet-watershed, pose-hierarchy, selfsup-grasp.")] = "two-level",
     parts: PartsOpt = 12,
     part: PartOpt = None,
     light: LightOpt = "strong",
@@ -36,7 +36,8 @@ def run(
     entry = get_recipe(recipe)
     # Default parts: the recipe's (the cuboid for most: the bracket's hollow side defeats
     # centroid-based suction, see the README's limits).
-    cfg = cell_config(parts, part or list(entry.default_parts), light, seed, contamination, cell_overrides)
+    cfg = cell_config(parts, part or list(entry.default_parts), light, seed, contamination, cell_overrides,
+                      entry.prepare_cell)
     policy, recipe_cfg, models = entry.make_policy(cfg, overrides, lambda m: console.print(f"[cyan]{m}"))
     record = {"recipe": recipe, "cell": cfg.to_dict(), "recipe_config": recipe_cfg, "models": str(models.root)}
     result = run_episodes(sim_cell_factory(cfg), list(range(seed, seed + episodes)), None, cfg.n_parts,
@@ -54,5 +55,6 @@ def run(
 def _recipe_line(s: dict) -> str:
     """The recipe-specific statistics a run measured, as ``name value, `` pieces."""
     shown = {"iterations_mean": "iterations mean {}", "first_level_error_mm_mean": "first-level error {} mm",
-             "class_accuracy": "class accuracy {}", "pick_point_error_mm_mean": "pick-point error {} mm"}
+             "class_accuracy": "class accuracy {}", "pick_point_error_mm_mean": "pick-point error {} mm",
+             "inference_s_mean": "inference {} s"}
     return "".join(fmt.format(s[k]) + ", " for k, fmt in shown.items() if s.get(k) is not None)

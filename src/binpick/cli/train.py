@@ -13,7 +13,7 @@ from binpick.cli.common import friendly_errors, results
 @friendly_errors
 def train(
     kind: Annotated[str, typer.Argument(help="Model kind: locator (CFN, level-1 data), segmenter (U-Net, level 2), unet (5-class, "
-                                                  "`binpick bins`), normal, position, occlusion (seed 001).")],
+                                                  "`binpick bins`), normal, position, occlusion (seed 001), grasp (seed 003).")],
     data: Annotated[Path, typer.Option("--data", help="Dataset folder from `binpick synth`.")],
     out: Annotated[Path, typer.Option("--out", help="Model folder (an interrupted run resumes).")],
     overrides: Annotated[

@@ -25,6 +25,7 @@ class AttemptRecord:
     class_correct: bool | None = None  # the recognised class is the part's (unet-watershed)
     pick_point_error_mm: float | None = None  # pick point vs the same rule on the true mask and depth
     aligning_iterations: int | None = None  # Alg 5 iterations over the attempt's picking tries (pose-hierarchy)
+    inference_s: float | None = None  # segmentation, grasp-patch scoring and planning wall time (selfsup-grasp)
 
 
 @dataclass(frozen=True)

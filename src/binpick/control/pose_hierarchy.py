@@ -17,7 +17,10 @@ A hierarchy of three behaviours, each lower one more fine-grained:
   (:mod:`binpick.control.suction_pick`: approach along the estimated normal,
   vacuum check, lift, place over the tray).
 * **Aligning** (Alg 5). :meth:`~PoseHierarchyController.align_gripper`: one
-  capture, re-detection and re-estimation of the tracked part; aligned when the
+  capture, re-detection of the tracked part (in image space, :func:`track_detection`;
+  when the closer view shows a neighbour lying on it, :func:`lying_on`, that
+  neighbour is tracked instead) and re-estimation, averaged over the loop's last few estimates
+  (:func:`fuse_estimates`; the thesis uses the latest alone); aligned when the
   camera already is where the estimate asks for (:func:`alignment_error` within
   the tolerances), else the camera moves to the pose whose optical axis is the
   estimated normal reversed, ``δ`` from the estimated origin
@@ -47,6 +50,7 @@ Perception comes in as three callables (:data:`Detect`, :data:`Estimate`,
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -78,7 +82,7 @@ from binpick.perception.pose_estimate import PoseEstimate
 __all__ = [
     "Detect", "Estimate", "Occlusion", "PoseHierarchyConfig", "Selection", "Alignment", "PoseCycleResult",
     "PoseHierarchyController", "unoccluded", "select_highest", "merge_views", "scan_views", "alignment_pose",
-    "alignment_error", "is_upside_down", "R_LOOK_DOWN",
+    "alignment_error", "track_detection", "lying_on", "fuse_estimates", "is_upside_down", "R_LOOK_DOWN",
 ]
 
 Detect = Callable[[Frame], np.ndarray]
@@ -112,14 +116,24 @@ class PoseHierarchyConfig:
             estimated origin …
         align_tol_deg: … and the optical axis this close to the reversed estimated normal (the grip
             tolerance is ±6 mm, ±7°, §3).
-        track_radius_m: while aligning, the part is the detection whose estimate is nearest the
-            previous one (xy), if this close; else it is lost.
+        track_box_fraction: while aligning, the part is the detection whose box centre is nearest the
+            previous estimate's projection into the new image, if closer than this share of the box's
+            side; else it is lost (image space: a depth error moves an estimate's base xy, not its
+            pixel).
+        first_track_box_fraction: the same at an attempt's first iteration, whose view is above the
+            selection scan's estimate: from 0.6 m that estimate can be 5 cm off (it is the coarse
+            one), so the part may sit well off the image centre; the nearest detection is it.
+        fuse_last: the aligning loop's estimate is the mean of the tracked part's last this many
+            estimates (weighted by 1 / depth², :func:`fuse_estimates`): the part does not move
+            while the camera aligns, and one CNN estimate's error (3° on average, 15° at worst) would
+            otherwise make the camera hunt around the tolerance. 1 = the thesis (the latest only).
         same_part_radius_m: estimates from the two scan views this close (xy) are one part.
         close_factor: eq 4.21's 1.4.
         upside_down_max_z: an estimated normal with base z at or below this is upside down (§5.1).
-        remember_cycles, remember_radius_m: a spot found upside down or unreachable is not
-            selected again for this many cycles, within this radius (xy); a part whose grasps failed
-            may be selected again at once (it has often moved into a steadier pose, §6.3).
+        remember_cycles, remember_radius_m: a spot found upside down or unreachable, or lost in the
+            last attempt, is not selected again for this many cycles, within this radius (xy); a part
+            whose grasps failed may be selected again at once (it has often moved into a steadier
+            pose, §6.3).
         roll_step_deg: camera roll about its optical axis tried in these steps when a pose is
             out of reach (the camera sits off the tool axis, so the roll moves the arm).
         move_speed_m_s, settle_s: camera moves, and the wait before each capture.
@@ -137,7 +151,9 @@ class PoseHierarchyConfig:
     max_align_iterations: int = 10
     align_tol_m: float = 0.005
     align_tol_deg: float = 5.0
-    track_radius_m: float = 0.04
+    track_box_fraction: float = 0.5
+    first_track_box_fraction: float = 2.0
+    fuse_last: int = 3
     same_part_radius_m: float = 0.04
     close_factor: float = 1.4
     upside_down_max_z: float = 0.0
@@ -149,7 +165,7 @@ class PoseHierarchyConfig:
     pick: SuctionPickConfig = field(default_factory=lambda: SuctionPickConfig(overtravel_m=0.02))
 
     def __post_init__(self) -> None:
-        for name in ("max_pick_attempts", "max_align_iterations", "remember_cycles"):
+        for name in ("max_pick_attempts", "max_align_iterations", "remember_cycles", "fuse_last"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ConfigError(f"PoseHierarchyConfig.{name} must be a positive integer, got {v!r}")
@@ -158,8 +174,10 @@ class PoseHierarchyConfig:
             (self.above_step_m > 0, "above_step_m must be positive (e.g. 0.05)"),
             (self.delta_m > 0 and self.scan_height_m > 0, "delta_m and scan_height_m must be positive"),
             (self.align_tol_m > 0 and self.align_tol_deg > 0, "align_tol_m and align_tol_deg must be positive"),
-            (self.track_radius_m > 0 and self.same_part_radius_m > 0 and self.remember_radius_m > 0,
-             "track_radius_m, same_part_radius_m and remember_radius_m must be positive"),
+            (min(self.track_box_fraction, self.first_track_box_fraction, self.same_part_radius_m,
+                 self.remember_radius_m) > 0,
+             "track_box_fraction, first_track_box_fraction, same_part_radius_m and remember_radius_m must be "
+             "positive"),
             (self.close_factor > 0, "close_factor must be positive (eq 4.21: 1.4)"),
             (-1.0 <= self.upside_down_max_z < 1.0, "upside_down_max_z must be in [-1, 1) (0: pointing below the "
                                                    "horizon)"),
@@ -318,6 +336,56 @@ def alignment_error(T_base_camera: np.ndarray, estimate: PoseEstimate, delta_m: 
     return err, float(np.degrees(np.arccos(np.clip(-float(n @ z), -1.0, 1.0))))
 
 
+def track_detection(frame: Frame, estimates: list[PoseEstimate | None], previous: PoseEstimate,
+                    box_fraction: float) -> int | None:
+    """Index of the estimate whose box centre is nearest ``previous``'s origin projected into ``frame``,
+    if nearer than ``box_fraction`` × that box's side (pixels); None when none is (the part is lost)."""
+    p_cam = transform_points(invert_T(frame.T_base_camera), np.asarray(previous.p_base_m, float)[None])
+    uv = project_points(p_cam, frame.intrinsics)[0]
+    best, best_d = None, np.inf
+    for i, e in enumerate(estimates):
+        if e is None or not np.all(np.isfinite(uv)):
+            continue
+        x, y, w, h = np.asarray(e.box, float)
+        d = float(np.hypot(x + w / 2.0 - uv[0], y + h / 2.0 - uv[1]))
+        if d < box_fraction * max(w, h) and d < best_d:
+            best, best_d = i, d
+    return best
+
+
+def lying_on(frame: Frame, boxes: np.ndarray, i: int, occlusion: Occlusion, factor: float = 1.4) -> int | None:
+    """Index of a close detection (eq 4.21) that the occlusion classifier says lies on detection ``i``,
+    None when none does; pairs are asked with the lower index as A, as :func:`unoccluded` asks them."""
+    b = np.asarray(boxes, np.float64).reshape(-1, 4)
+    for a, c in close_pairs(b, factor):
+        if i not in (a, c):
+            continue
+        label = occlusion(frame, b[a], b[c])
+        if (a == i and label == "right") or (c == i and label == "left"):
+            return c if a == i else a
+    return None
+
+
+def fuse_estimates(estimates: list[PoseEstimate], T_base_camera: np.ndarray) -> PoseEstimate:
+    """The weighted mean of several estimates of one part: origins averaged, normals averaged and
+    renormalised (base frame), each weighted by 1 / depth² (a view from twice as far sees the part
+    half as large: its errors are about twice as large); box and coefficients from the last,
+    camera-frame fields for ``T_base_camera``."""
+    if not estimates:
+        raise ValueError("fuse_estimates needs at least one estimate")
+    last = estimates[-1]
+    if len(estimates) == 1:
+        return last
+    w = np.array([1.0 / max(float(e.p_camera_m[2]), 1e-3) ** 2 for e in estimates])
+    p = np.average([e.p_base_m for e in estimates], axis=0, weights=w)
+    n = np.sum([wi * np.asarray(e.normal_base) / np.linalg.norm(e.normal_base) for wi, e in zip(w, estimates)],
+               axis=0)
+    n = n / np.linalg.norm(n) if np.linalg.norm(n) > 1e-9 else np.asarray(last.normal_base, float)
+    T_cb = invert_T(T_base_camera)
+    return dataclasses.replace(last, p_base_m=p, normal_base=n, p_camera_m=transform_points(T_cb, p[None])[0],
+                               normal_camera=T_cb[:3, :3] @ n)
+
+
 def is_upside_down(estimate: PoseEstimate, max_z: float = 0.0) -> bool:
     """§5.1: the estimated normal points down (base z at or below ``max_z``): the grip face is underneath."""
     n = np.asarray(estimate.normal_base, float)
@@ -462,16 +530,18 @@ class PoseHierarchyController:
                 return PoseCycleResult(True, True, True, outcome.reason, picks, tuple(iterations), selection, est,
                                        selection_s)
             reason = outcome.reason
-        if reason.startswith("unreachable"):
-            self._remember(est)  # §5.1: signalled and left; a failed grasp may work next cycle instead
+        if reason.startswith(("unreachable", "lost")):
+            # §5.1: signalled and left; a spot lost from every view above it was most likely a false
+            # detection. A failed grasp may work next cycle instead (the part has often moved).
+            self._remember(est)
         self._retract()
         return PoseCycleResult(True, True, False, reason, picks, tuple(iterations), selection, est, selection_s)
 
     def align(self, estimate: PoseEstimate) -> Alignment:
         """Alg 4's aligning loop: :meth:`align_gripper` until aligned or ``max_align_iterations``."""
-        est = estimate
+        est, history = estimate, []
         for j in range(1, self.cfg.max_align_iterations + 1):
-            new, aligned = self.align_gripper(est)
+            new, aligned = self.align_gripper(est, history)
             if new is None:
                 return Alignment(est, j, False, "lost: the part is no longer detected near its last estimate")
             est = new
@@ -481,19 +551,35 @@ class PoseHierarchyController:
                          f"unreachable: not aligned within {self.cfg.max_align_iterations} iterations")
 
     # ----------------------------------------------------------- Alg 5
-    def align_gripper(self, estimate: PoseEstimate) -> tuple[PoseEstimate | None, bool]:
-        """Alg 5, one iteration: capture, find the tracked part again, estimate its pose; aligned when
-        the camera already is where that estimate asks for, else move there.
+    def align_gripper(self, estimate: PoseEstimate, history: list[PoseEstimate] | None = None
+                      ) -> tuple[PoseEstimate | None, bool]:
+        """Alg 5, one iteration: capture, find the tracked part again (:func:`track_detection`), estimate
+        its pose (fused with the loop's earlier ones, :func:`fuse_estimates`); aligned when the camera
+        already is where that estimate asks for, else move there.
+
+        Args:
+            estimate: the part's latest estimate.
+            history: the loop's earlier estimates of it; this iteration's is appended.
 
         Returns:
             ``(new estimate or None when the part is lost, aligned)``.
         """
+        history = [] if history is None else history
         frame = self._capture()
-        kept, _ = self.perceive(frame)
-        dist = [float(np.linalg.norm(e.p_base_m[:2] - estimate.p_base_m[:2])) for e in kept]
-        if not kept or min(dist) > self.cfg.track_radius_m:
+        boxes = np.asarray(self.detect(frame), np.float64).reshape(-1, 4)
+        estimates = self.estimate(frame, boxes) if len(boxes) else []
+        gate = self.cfg.first_track_box_fraction if not history else self.cfg.track_box_fraction
+        i = track_detection(frame, estimates, estimate, gate)
+        if i is None:
             return None, False
-        est = kept[int(np.argmin(dist))]
+        top = lying_on(frame, boxes, i, self.occlusion, self.cfg.close_factor)
+        if top is not None and estimates[top] is not None:
+            # The closer view shows a neighbour lying on the tracked part (the scan's classifier missed
+            # it): that neighbour is the one to pick; the earlier estimates were of another part.
+            i = top
+            history.clear()
+        history.append(estimates[i])
+        est = fuse_estimates(history[-self.cfg.fuse_last:], frame.T_base_camera)
         err_m, err_deg = alignment_error(frame.T_base_camera, est, self.cfg.delta_m)
         if err_m <= self.cfg.align_tol_m and err_deg <= self.cfg.align_tol_deg:
             return est, True
@@ -551,10 +637,13 @@ class PoseHierarchyController:
         return out
 
     def _retract(self) -> None:
-        try:
-            lift_to_transit(self.cell, self.cfg.pick)
-        except CellError:
-            self.cell.home()
+        """Up to the transit height, else home; the next cycle's moves start from wherever that left it."""
+        for step in (lambda: lift_to_transit(self.cell, self.cfg.pick), self.cell.home):
+            try:
+                step()
+                return
+            except CellError:
+                continue
 
     # ----------------------------------------------------------- state
     def _capture(self) -> Frame:

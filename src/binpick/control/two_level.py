@@ -11,6 +11,7 @@ retract and restart the first level with that spot masked out.
 from __future__ import annotations
 
 import dataclasses
+import logging
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -26,6 +27,8 @@ from binpick.perception.motionless import is_motionless
 from binpick.perception.networks import Locate, Segment
 from binpick.perception.overhead_locate import OverheadFix, Suppressed, locate_on_plane
 from binpick.perception.stereo_part import StereoConfig, StereoEstimate, locate_in_pair
+
+log = logging.getLogger(__name__)
 
 __all__ = ["TwoLevelConfig", "CycleResult", "TwoLevelController"]
 
@@ -224,5 +227,8 @@ def run_cycles(controller: TwoLevelController, bin_empty: Callable[[], bool], ma
         idle = 0 if r.success else idle + 1
         if on_cycle:
             on_cycle(r)
-    controller.cell.home()
+    try:
+        controller.cell.home()
+    except CellError as e:  # the run's results stand; the next run starts by homing again
+        log.warning("could not move the arm home after the run: %s", e)
     return results

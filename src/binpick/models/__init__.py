@@ -2,6 +2,9 @@
 
 * ``locator``: the CFN of seed 000 §3.2 (image → paste point (m, n)).
 * ``segmenter``: the small U-Net of seed 000 §3.3 (image → class logits).
+* ``mask_rcnn``: torchvision's Mask R-CNN on a from-scratch FPN backbone, seed 003 §III-A
+  (image → instances; torch only, no ONNX). torchvision is imported through
+  ``import_torchvision`` (:mod:`binpick.models.torchvision_ops`), never directly.
 
 ``build_model(name, **kwargs)``, ``save_model`` / ``load_model`` (safetensors +
 JSON, no pickle), ``export_onnx``, ``Predictor.load(model_dir)`` (onnxruntime).
@@ -20,6 +23,7 @@ _WHERE = {
     "export_onnx": "onnx_export", "Predictor": "predictor", "to_input": "predictor",
     "MODELS": "registry", "build_model": "registry", "model_name": "registry", "model_names": "registry",
     "load_model": "storage", "read_model_info": "storage", "save_model": "storage",
+    "MaskRCNNSegmenter": "mask_rcnn", "build_mask_rcnn": "mask_rcnn", "import_torchvision": "torchvision_ops",
 }
 
 __all__ = list(_WHERE)

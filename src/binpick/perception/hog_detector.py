@@ -67,6 +67,12 @@ class HogConfig:
         random_negatives_per_image: windows drawn at random from each negative image first.
         max_hard_negatives_per_round: the highest-scoring ones are kept.
         flip_positives: add left-right mirrored positives.
+        rotate_positives: add the positives turned by 90°, 180° and 270° (and their mirrors with
+            ``flip_positives``): the eye-in-hand camera sees the part at any roll.
+        scene_negative_iou: hard negatives are also mined from the scene images given to
+            :func:`train_detector`: windows whose IoU with every part's box there is below this
+            (windows on clutter, between parts, or on a part's edge; the part-free images alone
+            teach nothing about those).
         seed: seed of the random negative windows.
     """
 
@@ -82,11 +88,13 @@ class HogConfig:
     score_threshold: float = 0.0
     nms_iou: float = 0.3
     svm_c: float = 0.01
-    hard_negative_rounds: int = 2
+    hard_negative_rounds: int = 3
     hard_negative_score: float = -1.0
     random_negatives_per_image: int = 20
-    max_hard_negatives_per_round: int = 2000
+    max_hard_negatives_per_round: int = 3000
     flip_positives: bool = True
+    rotate_positives: bool = True
+    scene_negative_iou: float = 0.3
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -108,6 +116,7 @@ class HogConfig:
             (self.max_window_px is None or self.max_window_px >= self.min_window_px,
              "max_window_px must be None or >= min_window_px"),
             (0.0 < self.nms_iou <= 1.0, "nms_iou must be in (0, 1]"),
+            (0.0 < self.scene_negative_iou <= 1.0, "scene_negative_iou must be in (0, 1] (e.g. 0.3)"),
             (self.svm_c > 0, "svm_c must be positive (e.g. 0.01)"),
             (isinstance(self.hard_negative_rounds, int) and self.hard_negative_rounds >= 0,
              "hard_negative_rounds must be a non-negative integer"),
@@ -333,22 +342,27 @@ def fit_linear_svm(X: np.ndarray, y: np.ndarray, c: float,
 
 
 def train_detector(positives: Sequence[np.ndarray], negative_images: Sequence[np.ndarray],
-                   config: HogConfig = HogConfig()) -> HogTraining:
+                   config: HogConfig = HogConfig(),
+                   scenes: Sequence[tuple[np.ndarray, np.ndarray]] = ()) -> HogTraining:
     """Train the detector with hard-negative mining (Dalal & Triggs; thesis §4.1).
 
-    1. Positives: one window per patch (resized to the window size) and, if
-       ``flip_positives``, its mirror image.
+    1. Positives: one window per patch (resized to the window size); with
+       ``rotate_positives`` also turned by 90°, 180°, 270°; with ``flip_positives``
+       the mirror image of each.
     2. Negatives: ``random_negatives_per_image`` windows drawn from each
        negative image's pyramid (images that contain no part).
     3. For ``hard_negative_rounds`` rounds: score every pyramid window of every
-       negative image, add the (at most ``max_hard_negatives_per_round``)
-       best-scoring ones above ``hard_negative_score`` not yet in the set, retrain;
-       stop early when there are none.
+       negative image and of every scene image (there only windows whose IoU with
+       each of its part boxes is below ``scene_negative_iou``), add the (at most
+       ``max_hard_negatives_per_round``) best-scoring ones above
+       ``hard_negative_score`` not yet in the set, retrain; stop early when there are none.
 
     Args:
         positives: patches tightly framing a part (any size, square), uint8.
         negative_images: part-free images, each at least one window large, uint8.
         config: geometry and training settings.
+        scenes: ``(image, boxes (M, 4) px)`` images with parts in them and the boxes of *every*
+            visible part (occluded ones too, so that no window on a part is called negative).
 
     Returns:
         The detector and the sample counts.
@@ -356,9 +370,7 @@ def train_detector(positives: Sequence[np.ndarray], negative_images: Sequence[np
     if not positives or not negative_images:
         raise DatasetError(f"training needs positive patches and negative images, got {len(positives)} and "
                            f"{len(negative_images)}: add the missing kind")
-    X_pos = [hog_descriptor(p, config) for p in positives]
-    if config.flip_positives:
-        X_pos += [hog_descriptor(np.ascontiguousarray(p[:, ::-1]), config) for p in positives]
+    X_pos = [hog_descriptor(p, config) for p in _positive_variants(positives, config)]
     rng = np.random.default_rng(config.seed)
     seen: set[tuple[int, int, int, int]] = set()
     X_neg: list[np.ndarray] = []
@@ -372,16 +384,29 @@ def train_detector(positives: Sequence[np.ndarray], negative_images: Sequence[np
         for i in np.sort(rng.choice(len(keys), min(config.random_negatives_per_image, len(keys)), replace=False)):
             seen.add(keys[i])
             X_neg.append(_window_at(levels[keys[i][1]], keys[i][2], keys[i][3], config))
+    mining = [(img, None) for img in negative_images] + [(img, np.asarray(b, np.float64).reshape(-1, 4))
+                                                         for img, b in scenes]
     w, b = _fit(X_pos, X_neg, config, None)
     added: list[int] = []
     for _ in range(config.hard_negative_rounds):
-        hard = _hard_negatives(negative_images, w, b, seen, config)
+        hard = _hard_negatives(mining, w, b, seen, config)
         added.append(len(hard))
         if not hard:
             break
         X_neg += hard
         w, b = _fit(X_pos, X_neg, config, (w, b))
     return HogTraining(HogDetector(config, w, b), len(X_pos), len(X_neg), tuple(added))
+
+
+def _positive_variants(positives: Sequence[np.ndarray], cfg: HogConfig) -> list[np.ndarray]:
+    """The positives, turned by quarter turns (``rotate_positives``) and mirrored (``flip_positives``)."""
+    out = []
+    for p in positives:
+        turns = [np.rot90(p, k) for k in range(4)] if cfg.rotate_positives else [p]
+        out += [np.ascontiguousarray(t) for t in turns]
+        if cfg.flip_positives:
+            out += [np.ascontiguousarray(t[:, ::-1]) for t in turns]
+    return out
 
 
 def _fit(X_pos: list[np.ndarray], X_neg: list[np.ndarray], cfg: HogConfig,
@@ -391,17 +416,28 @@ def _fit(X_pos: list[np.ndarray], X_neg: list[np.ndarray], cfg: HogConfig,
     return fit_linear_svm(X, y, cfg.svm_c, init)
 
 
-def _hard_negatives(images: Sequence[np.ndarray], w: np.ndarray, b: float,
+def _hard_negatives(images: Sequence[tuple[np.ndarray, np.ndarray | None]], w: np.ndarray, b: float,
                     seen: set[tuple[int, int, int, int]], cfg: HogConfig) -> list[np.ndarray]:
-    """Best-scoring unseen negative windows above ``hard_negative_score``; marks them seen."""
+    """Best-scoring unseen negative windows above ``hard_negative_score``; marks them seen.
+
+    ``images``: ``(image, part boxes or None)``; with boxes, windows overlapping one of them by
+    ``scene_negative_iou`` or more are not negatives.
+    """
     found: list[tuple[float, tuple[int, int, int, int], np.ndarray]] = []
-    for k, image in enumerate(images):
-        for lv, (_, _, blocks) in enumerate(_levels(image, cfg)):
+    for k, (image, parts) in enumerate(images):
+        for lv, (sx, sy, blocks) in enumerate(_levels(image, cfg)):
             s = _scores(blocks, w, b, cfg)
-            for wy, wx in zip(*np.nonzero(s > cfg.hard_negative_score)):
-                key = (k, lv, int(wy), int(wx))
+            wy, wx = np.nonzero(s > cfg.hard_negative_score)
+            if parts is not None and len(parts) and len(wy):
+                step = cfg.win_stride_px
+                boxes = np.column_stack([wx * step * sx, wy * step * sy, np.full(len(wx), cfg.win_size_px * sx),
+                                         np.full(len(wx), cfg.win_size_px * sy)])
+                free = box_iou(boxes, parts).max(axis=1) < cfg.scene_negative_iou
+                wy, wx = wy[free], wx[free]
+            for y, x in zip(wy, wx):
+                key = (k, lv, int(y), int(x))
                 if key not in seen:
-                    found.append((float(s[wy, wx]), key, _window_at(blocks, int(wy), int(wx), cfg)))
+                    found.append((float(s[y, x]), key, _window_at(blocks, int(y), int(x), cfg)))
     found.sort(key=lambda t: (-t[0], t[1]))
     found = found[:cfg.max_hard_negatives_per_round]
     seen.update(key for _, key, _ in found)

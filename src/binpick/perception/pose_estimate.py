@@ -218,23 +218,38 @@ class PoseEstimator:
     → one :class:`PoseEstimate` per box.
     """
 
-    def __init__(self, normal: Any, position: Any) -> None:
+    def __init__(self, normal: Any, position: Any, tta: bool = True) -> None:
         self.normal = normal
         self.position = position
+        self.tta = tta
         shape = normal.input_shape or (3, 64, 64)
         self.patch_px = int(shape[1])
 
     @classmethod
-    def load(cls, normal_dir: Path, position_dir: Path, threads: int = 1) -> PoseEstimator:
+    def load(cls, normal_dir: Path, position_dir: Path, threads: int = 1, tta: bool = True) -> PoseEstimator:
         from binpick.models.predictor import Predictor
 
-        return cls(Predictor.load(Path(normal_dir), threads=threads), Predictor.load(Path(position_dir), threads=threads))
+        return cls(Predictor.load(Path(normal_dir), threads=threads), Predictor.load(Path(position_dir), threads=threads),
+                   tta)
 
     def predict_patches(self, patches: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(N, S, S, 3)`` uint8 patches → ``(normal (N, 3), position (N, 3))`` raw network outputs."""
-        x = self.normal.prepare(list(patches))
-        xp = x if self.position.input_size == self.normal.input_size else self.position.prepare(list(patches))
-        return self.normal(x), self.position(xp)
+        """``(N, S, S, 3)`` uint8 patches → ``(normal (N, 3), position (N, 3))`` network outputs.
+
+        With ``tta`` each patch also goes through the networks turned and mirrored by the eight
+        symmetries the training augmentation used, each output is mapped back by the inverse label
+        transform (:mod:`binpick.synth.pose_augment`) and the eight are averaged (normals as unit
+        vectors): the estimate no longer depends on how the detector's box happened to frame the
+        part, which alone moved single estimates by several degrees from one aligning view to the next.
+        """
+        from binpick.synth.pose_augment import SYMMETRIES, apply_to_patch
+
+        groups = SYMMETRIES if self.tta else SYMMETRIES[:1]
+        batch = [apply_to_patch(g, p) for g in groups for p in patches]
+        x = self.normal.prepare(batch)
+        xp = x if self.position.input_size == self.normal.input_size else self.position.prepare(batch)
+        n_out = np.asarray(self.normal(x), np.float64).reshape(len(groups), len(patches), 3)
+        p_out = np.asarray(self.position(xp), np.float64).reshape(len(groups), len(patches), 3)
+        return _average_back(groups, n_out, p_out)
 
     def estimate(self, image: np.ndarray, boxes: np.ndarray | Sequence[Sequence[float]], intr: CameraIntrinsics,
                  T_base_camera: np.ndarray) -> list[PoseEstimate]:
@@ -245,6 +260,20 @@ class PoseEstimator:
         cut = [crop_box_patch(image, b, self.patch_px) for b in boxes]
         normals, positions = self.predict_patches(np.stack([c[0] for c in cut]))
         return [estimate_pose(n, p, c[1], intr, T_base_camera) for n, p, c in zip(normals, positions, cut)]
+
+
+def _average_back(groups, normals: np.ndarray, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(G, N, 3)`` outputs on transformed patches → ``(N, 3)`` each, mapped back and averaged."""
+    from binpick.synth.pose_augment import invert_symmetry, transform_normal, transform_position
+
+    n_acc, p_acc = np.zeros(normals.shape[1:]), np.zeros(positions.shape[1:])
+    for g, n_g, p_g in zip(groups, normals, positions):
+        inv = invert_symmetry(g)
+        for i in range(n_g.shape[0]):
+            n = transform_normal(inv, n_g[i])
+            n_acc[i] += n / max(np.linalg.norm(n), 1e-12)
+            p_acc[i] += transform_position(inv, p_g[i], 1.0)  # x, y are box fractions: a unit box
+    return n_acc / len(groups), p_acc / len(groups)
 
 
 def intrinsics_from_label(label: dict[str, Any]) -> CameraIntrinsics:
@@ -262,7 +291,8 @@ def _stats(values: np.ndarray, tolerance: float, unit: str) -> dict[str, float]:
 
 def evaluate_pose_models(normal_dir: Path, position_dir: Path, data_dir: Path,
                          indices: Sequence[int] | np.ndarray | None = None, threads: int = 1,
-                         normal_tolerance_deg: float = 7.0, position_tolerance_mm: float = 6.0) -> dict[str, Any]:
+                         normal_tolerance_deg: float = 7.0, position_tolerance_mm: float = 6.0,
+                         tta: bool = True) -> dict[str, Any]:
     """Normal error (degrees) and position error (millimetres) of the two CNNs on a pose dataset.
 
     Each sample's stored patch goes through both networks, the outputs through
@@ -279,6 +309,7 @@ def evaluate_pose_models(normal_dir: Path, position_dir: Path, data_dir: Path,
         indices: samples to use (e.g. the trainer's validation split); None = all.
         normal_tolerance_deg, position_tolerance_mm: the grip tolerance (thesis §3: ±7°, ±6 mm)
             for the ``within_…`` shares.
+        tta: average over the eight patch symmetries (:meth:`PoseEstimator.predict_patches`).
 
     Returns:
         ``{"n", "normal": {mean_deg, median_deg, p95_deg, max_deg, within_7deg},
@@ -294,7 +325,7 @@ def evaluate_pose_models(normal_dir: Path, position_dir: Path, data_dir: Path,
     if "normal" not in labels[0] or "position" not in labels[0]:
         raise DatasetError(f"{data_dir} is not a pose dataset (no normal/position labels): capture one with "
                            "binpick.synth.pose_captures.capture_pose_dataset")
-    est = PoseEstimator.load(normal_dir, position_dir, threads=threads)
+    est = PoseEstimator.load(normal_dir, position_dir, threads=threads, tta=tta)
     sel = np.arange(len(labels)) if indices is None else np.asarray(indices, dtype=np.int64)
     patches = load_images(index, (est.patch_px, est.patch_px))[sel]
     t0 = time.perf_counter()

@@ -27,7 +27,8 @@ from binpick.synth.config import AugmentConfig
 from binpick.synth.from_photos import synthesize_from_photos
 from binpick.training.config import TrainConfig, default_train_config
 
-__all__ = ["OnboardingConfig", "ModelSet", "onboard", "cache_root", "onboarding_key", "photos_key", "model_key"]
+__all__ = ["OnboardingConfig", "ModelSet", "onboard", "cache_root", "onboarding_key", "photos_key", "model_key",
+           "every"]
 
 Say = Callable[[str], None]
 
@@ -83,6 +84,11 @@ class ModelSet:
         return self.segmenter.parent / "dataset"
 
 
+def every(k: int, fn: Callable[[int, int], None]) -> Callable[[int, int], None]:
+    """A ``progress(done, total)`` callback that passes every ``k``-th call (and the last) to ``fn``."""
+    return lambda i, n: fn(i, n) if i % k == 0 or i == n else None
+
+
 def cache_root() -> Path:
     """``$BINPICK_CACHE``, else ``~/.cache/binpick``."""
     return Path(os.environ.get("BINPICK_CACHE") or Path.home() / ".cache" / "binpick")
@@ -96,7 +102,7 @@ def photos_key(cell_cfg: SimCellConfig, cfg: OnboardingConfig) -> str:
     """Hex digest of what the photos and calibrations depend on."""
     cell = cell_cfg.to_dict()
     return _digest({"version": __version__, "parts": [part_identity(p) for p in cell_cfg.parts],
-                    "cameras": cell["cameras"], "bin": cell["bin"], "tool": cell["tool"],
+                    "cameras": cell["cameras"], "bin": cell["bin"], "tool": cell_cfg.tool.identity(),
                     "photos": [cfg.lights, cfg.backgrounds, cfg.board_views, cfg.part_poses, cfg.wrist_positions,
                                cfg.seed]})
 

@@ -51,7 +51,7 @@ from binpick.errors import ConfigError
 from binpick.geometry.transforms import invert_T, transform_points
 from binpick.perception.hog_detector import HogConfig, HogDetector
 from binpick.perception.pose_estimate import PoseEstimate, PoseEstimator
-from binpick.recipes.onboarding import cache_root, part_identity
+from binpick.recipes.onboarding import cache_root, every, part_identity
 from binpick.recipes.run_report import bin_empty, finish_report
 from binpick.synth.pose_captures import PoseCaptureConfig, grasp_point_part
 from binpick.synth.scan_captures import DetectorCaptureConfig, OcclusionCaptureConfig
@@ -97,6 +97,7 @@ class PoseHierarchyRecipeConfig:
     controller: PoseHierarchyConfig = field(default_factory=PoseHierarchyConfig)
     onboarding: PoseHierarchyOnboardingConfig = field(default_factory=PoseHierarchyOnboardingConfig)
     threads: int = 1  # inference threads per network
+    tta: bool = True  # average the pose CNNs over the 8 patch symmetries (PoseEstimator.predict_patches)
     max_attempts: int = 200
     max_idle_cycles: int = 5  # stop after this many cycles in a row without a pick
 
@@ -168,7 +169,7 @@ def pose_hierarchy_key(cell_cfg: SimCellConfig, cfg: PoseHierarchyOnboardingConf
     """Hex digest of what the captures and the models depend on."""
     cell = cell_cfg.to_dict()
     record = {"version": __version__, "part": part_identity(_part_of(cell_cfg)), "cameras": cell["cameras"],
-              "bin": cell["bin"], "tool": cell["tool"], "onboarding": dataclasses.asdict(cfg)}
+              "bin": cell["bin"], "tool": cell_cfg.tool.identity(), "onboarding": dataclasses.asdict(cfg)}
     return hashlib.sha256(json.dumps(record, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
@@ -189,10 +190,10 @@ def onboard_pose_hierarchy(cell_cfg: SimCellConfig, cfg: PoseHierarchyOnboarding
     _detector(models, clean, part, cfg, say)
     say(f"capturing {cfg.pose_capture.n_samples} pose samples")
     capture_pose_dataset(models.pose_data, cfg.pose_capture, clean, part, say,
-                         progress=_every(100, lambda i, n: say(f"  pose samples {i}/{n}")))
+                         progress=every(100, lambda i, n: say(f"  pose samples {i}/{n}")))
     say(f"capturing occlusion pairs in {cfg.occlusion_capture.n_scenes} cluttered bins")
     capture_occlusion_dataset(models.occlusion_data, cfg.occlusion_capture, clean, part, say,
-                              progress=_every(10, lambda i, n: say(f"  occlusion scenes {i}/{n}")))
+                              progress=every(10, lambda i, n: say(f"  occlusion scenes {i}/{n}")))
     metrics: dict[str, dict] = {"detector": json.loads(models.detector_metrics.read_text())}
     for kind in CNN_KINDS:
         train: TrainConfig = getattr(cfg, kind)
@@ -224,24 +225,23 @@ def _detector(models: PoseHierarchyModels, cell_cfg: SimCellConfig, part: str, c
     n = cfg.detector_capture.n_scenes
     say(f"capturing detector samples in {n} cluttered bins")
     capture_detector_samples(models.detector_data, cfg.detector_capture, cell_cfg, part, say,
-                             progress=_every(10, lambda i, k: say(f"  detector scenes {i}/{k}")))
+                             progress=every(10, lambda i, k: say(f"  detector scenes {i}/{k}")))
     split = n - cfg.detector_test_scenes
-    pos, neg, _, _ = load_detector_samples(models.detector_data, slice(0, split))
-    say(f"training the HOG detector on {len(pos)} positives and {len(neg)} negative images")
+    train = load_detector_samples(models.detector_data, slice(0, split))
+    say(f"training the HOG detector on {len(train.positives)} positives, {len(train.negatives)} part-free images "
+        f"and {len(train.frames)} scenes")
     t0 = time.perf_counter()
-    trained = train_detector(pos, neg, cfg.hog)
+    trained = train_detector(train.positives, train.negatives, cfg.hog, train.scenes)
     seconds = time.perf_counter() - t0
     save_detector(trained.detector, models.detector)
-    _, _, frames, boxes = load_detector_samples(models.detector_data, slice(split, None))
-    m = evaluate_detections([detect(trained.detector, f) for f in frames], boxes)
+    test = load_detector_samples(models.detector_data, slice(split, None))
+    frames = test.frames
+    m = evaluate_detections([detect(trained.detector, f) for f in frames], test.boxes)
     say(f"  detector on {len(frames)} held-out scenes: precision {m.precision:.3f}, recall {m.recall:.3f}")
     write_json_atomic(models.detector_metrics, {
         **dataclasses.asdict(m), "test_scenes": len(frames), "train_seconds": seconds, "positives": trained.positives,
         "negatives": trained.negatives, "hard_negatives_per_round": list(trained.hard_negatives_per_round)})
 
-
-def _every(k: int, fn: Callable[[int, int], None]) -> Callable[[int, int], None]:
-    return lambda i, n: fn(i, n) if i % k == 0 or i == n else None
 
 
 # ----------------------------------------------------------------------------- perception on the models
@@ -304,7 +304,8 @@ def build_controller(cell: Cell, models: PoseHierarchyModels | None, cfg: PoseHi
                           "estimate and occlusion are all given")
 
     detect = detect or hog_detect(load_detector(models.detector))
-    estimate = estimate or cnn_estimate(PoseEstimator.load(models.normal, models.position, threads=cfg.threads))
+    estimate = estimate or cnn_estimate(PoseEstimator.load(models.normal, models.position, threads=cfg.threads,
+                                                           tta=cfg.tta))
     occlusion = occlusion or cnn_occlusion(Predictor.load(models.occlusion, threads=cfg.threads))
     return PoseHierarchyController(cell, detect, estimate, occlusion, cfg.controller, on_select=on_select)
 
@@ -329,7 +330,9 @@ def run_pose_hierarchy(cell: Cell, truth: GroundTruthSource, models: PoseHierarc
     clock = _clock(cell, truth)
 
     def on_cycle(r: PoseCycleResult) -> None:
-        pid = nearest_part(clock["centres"], r.selection.estimate.p_base_m) if r.selection else None
+        # the part the attempt ended at (aligning may switch to a part lying on the selected one)
+        est = r.estimate or (r.selection.estimate if r.selection else None)
+        pid = nearest_part(clock["centres"], est.p_base_m) if est is not None else None
         if r.attempted:
             records.append(_record(len(records) + 1, r, pid, names, clock, cell))
             if on_attempt:

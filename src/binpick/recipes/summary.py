@@ -27,6 +27,7 @@ def recipe_summary(result: dict) -> dict:
         "class_accuracy": stat("class_correct", np.mean),
         "pick_point_error_mm_mean": stat("pick_point_error_mm", np.mean),
         "aligning_iterations_mean": stat("aligning_iterations", np.mean),
+        "inference_s_mean": stat("inference_s", np.mean),
     }
     result["summary"].update(extra)
     result.update(extra)

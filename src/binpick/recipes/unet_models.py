@@ -12,7 +12,7 @@ from pathlib import Path
 from binpick import __version__
 from binpick.atomic_io import write_json_atomic
 from binpick.cell.sim.config import SimCellConfig
-from binpick.recipes.onboarding import cache_root, part_identity
+from binpick.recipes.onboarding import cache_root, every, part_identity
 from binpick.synth.bin_captures import BinCaptureConfig, capture_bins
 from binpick.training.config import TrainConfig, default_train_config
 
@@ -73,13 +73,10 @@ def onboard_unet(cell_cfg: SimCellConfig, cfg: UNetOnboardingConfig, say: Say = 
         return out
     say(f"no U-Net for {names} yet: capturing {cfg.capture.n_images} labelled bins into {out.captures}")
     capture_bins(out.captures, dataclasses.replace(cell_cfg, faults=type(cell_cfg.faults)()), cfg.capture, say,
-                 progress=_every(10, lambda i, n: say(f"  captured {i}/{n} bins")))
+                 progress=every(10, lambda i, n: say(f"  captured {i}/{n} bins")))
     say(f"training the U-Net ({cfg.train.epochs} epochs at {cfg.train.input_size[0]}×{cfg.train.input_size[1]})")
     metrics = train_model("unet", out.captures, out.model, cfg.train, progress=True)
     write_json_atomic(base / "done.json", {"parts": list(cell_cfg.parts), "onboarding": dataclasses.asdict(cfg),
                                            "metrics": metrics})
     return out
 
-
-def _every(k: int, fn: Callable[[int, int], None]) -> Callable[[int, int], None]:
-    return lambda i, n: fn(i, n) if i % k == 0 or i == n else None

@@ -133,6 +133,12 @@ class PoseCaptureConfig:
         max_incline_deg: largest inclination of the part's normal from vertical (thesis: 29°); the
             part rests on its lowest point, as if propped by something under it (not simulated).
         flat_fraction: share of the placements lying flat (inclination 0).
+        neighbours: other parts of the same kind lying flat around the part, drawn per placement
+            (inclusive): in a bin the patch shows neighbours, and a network that saw the part alone
+            reads their edges as its own (a leaning part's depth came out 78 mm off amid two
+            neighbours, 3.5 mm with them taken away).
+        prop_share: share of the inclined placements whose raised side rests over one of them
+            (the rest are propped by nothing visible).
         placement_half_range_m: the part's centre is drawn within ± this of the bin centre (x, y).
         distance_m: depth of the part origin in the camera (its camera z), metres.
         max_tilt_deg: largest angle between the camera's optical axis and the part's normal (reversed):
@@ -149,7 +155,9 @@ class PoseCaptureConfig:
         detector: a saved HOG detector (``box_source="hog"``).
         box_scale: side of the square box over the larger side of the mask's bounding box.
         box_jitter_scale: the box side is multiplied by a factor drawn log-uniformly in
-            ``[1/(1+j), 1+j]`` (truth boxes; as the detector's pyramid steps of 1.2 do).
+            ``[1/(1+j), 1+j]`` (truth boxes). The HOG detector's boxes measured against these truth
+            boxes on held-out scenes: side ratio 0.88–1.16, centre off by up to 0.09 of the side
+            (5th–95th percentiles), so the CNNs must have seen that spread.
         box_jitter_shift: the box centre moves by up to this share of its side in x and y.
         patch_px: side of the stored patch (the CNN input, 64).
         lights: light presets cycled over the placements (the ring light is always on).
@@ -162,6 +170,8 @@ class PoseCaptureConfig:
     views_per_placement: int = 8
     max_incline_deg: float = 29.0
     flat_fraction: float = 0.25
+    neighbours: tuple[int, int] = (0, 4)
+    prop_share: float = 0.5
     placement_half_range_m: tuple[float, float] = (0.08, 0.06)
     distance_m: tuple[float, float] = (0.25, 0.6)
     max_tilt_deg: float = 45.0
@@ -172,8 +182,8 @@ class PoseCaptureConfig:
     box_source: str = "truth"
     detector: str | None = None
     box_scale: float = 1.1
-    box_jitter_scale: float = 0.1
-    box_jitter_shift: float = 0.05
+    box_jitter_scale: float = 0.2
+    box_jitter_shift: float = 0.1
     patch_px: int = 64
     lights: tuple[str, ...] = ("strong", "mixed", "weak")
     save_frames: bool = False
@@ -189,8 +199,10 @@ class PoseCaptureConfig:
             raise ConfigError(f"max_incline_deg must be in [0, 90), got {self.max_incline_deg}")
         if not 0.0 <= self.max_tilt_deg < 80.0:
             raise ConfigError(f"max_tilt_deg must be in [0, 80), got {self.max_tilt_deg}")
-        if not 0.0 <= self.flat_fraction <= 1.0:
-            raise ConfigError(f"flat_fraction must be in [0, 1], got {self.flat_fraction}")
+        if not 0.0 <= self.flat_fraction <= 1.0 or not 0.0 <= self.prop_share <= 1.0:
+            raise ConfigError(f"flat_fraction and prop_share must be in [0, 1], got {self.flat_fraction}, "
+                              f"{self.prop_share}")
+        _check_range("neighbours", self.neighbours, 0, 12)
         _check_range("distance_m", self.distance_m, 0.05, 2.0)
         if not 0.0 < self.image_region <= 1.0:
             raise ConfigError(f"image_region must be in (0, 1], got {self.image_region}")
@@ -327,7 +339,7 @@ def capture_pose_dataset(out_dir: Path, cfg: PoseCaptureConfig = PoseCaptureConf
     from binpick.cell.sim.cell import SimCell
 
     out = Path(out_dir)
-    ccfg = pose_cell_config(cell_cfg, part, 1)
+    ccfg = pose_cell_config(cell_cfg, part, 1 + cfg.neighbours[1])
     record = {"format": FORMAT_POSE, "version": __version__, "capture": dataclasses.asdict(cfg),
               "cell": ccfg.to_dict(), "camera": CAMERA}
     fingerprint = _fingerprint(record)
@@ -365,7 +377,8 @@ def capture_pose_dataset(out_dir: Path, cfg: PoseCaptureConfig = PoseCaptureConf
 
 
 def _stage_placement(cell, cfg: PoseCaptureConfig, p: int) -> _Placement:
-    """Put the part at placement ``p``'s drawn pose and set its light (a function of ``(seed, p)`` only)."""
+    """Put the part at placement ``p``'s drawn pose, its neighbours around it, and set the light (a
+    function of ``(seed, p)`` only)."""
     from binpick.cell.sim.staging import pose_part
 
     rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, _POSE_STREAM, p]))
@@ -381,9 +394,55 @@ def _stage_placement(cell, cfg: PoseCaptureConfig, p: int) -> _Placement:
     xy = np.asarray(b.center_xy_m) + rng.uniform(-1, 1, 2) * np.asarray(hr)
     T = resting_pose(geo.visual_vertices, R, xy, b.floor_thickness_m)
     pose_part(cell, 1, T)
+    _stage_neighbours(cell, cfg, rng, T, prop=not flat and rng.random() < cfg.prop_share)
     light = cfg.lights[p % len(cfg.lights)]
     _apply_light(cell, light, [cfg.seed, _POSE_STREAM, p, 1])
     return _Placement(p, T, float(np.degrees(incline)), light)
+
+
+def _stage_neighbours(cell, cfg: PoseCaptureConfig, rng: np.random.Generator, T_part: np.ndarray,
+                      prop: bool) -> None:
+    """Lay a drawn number of the other parts flat around part 1 (each clear of the others' footprints
+    and of part 1's, inside the bin), the first under part 1's raised side when ``prop``; park the rest."""
+    from binpick.cell.sim.staging import park_part, pose_part
+
+    ids = [pid for pid in cell.index.part_ids if pid != 1]
+    n = int(rng.integers(cfg.neighbours[0], cfg.neighbours[1] + 1)) if ids else 0
+    b = cell.config.bin
+    verts = cell.part_types[cell.part_kind[1]].visual_vertices
+    radius = float(np.linalg.norm(verts[:, :2], axis=1).max())
+    half = np.asarray(b.inner_size_m) / 2.0 - radius
+    target = transform_points(T_part, verts)
+    taken = [T_part[:2, 3]]
+    placed = 0
+    for k in range(n):
+        for _ in range(30):
+            if prop and k == 0:  # under the raised side: opposite to where the top face leans
+                lean = T_part[:2, 2]
+                d = -lean / np.linalg.norm(lean) if np.linalg.norm(lean) > 1e-6 else np.array([1.0, 0.0])
+                xy = T_part[:2, 3] + d * rng.uniform(1.2, 2.0) * radius
+            else:
+                a = rng.uniform(0, 2 * np.pi)
+                xy = T_part[:2, 3] + rng.uniform(2.05, 3.0) * radius * np.array([np.cos(a), np.sin(a)])
+            R = rotation_about_axis(np.array([0.0, 0.0, 1.0]), rng.uniform(-np.pi, np.pi))
+            T = resting_pose(verts, R, xy, b.floor_thickness_m)
+            clear = all(np.linalg.norm(xy - q) >= 2.05 * radius for q in taken[1:]) and \
+                np.all(np.abs(xy - np.asarray(b.center_xy_m)) <= half) and _below(target, T, verts, radius)
+            if clear:
+                pose_part(cell, ids[placed], T)
+                taken.append(xy)
+                placed += 1
+                break
+    for pid in ids[placed:]:
+        park_part(cell, pid)
+
+
+def _below(target_vertices: np.ndarray, T_other: np.ndarray, vertices: np.ndarray, radius: float) -> bool:
+    """Whether the part at ``T_other`` (flat) stays under the target's mesh: every target vertex over its
+    footprint (within ``radius`` in xy) is above its top (a coarse no-intersection test, metres)."""
+    top = float(transform_points(T_other, vertices)[:, 2].max())
+    over = np.linalg.norm(target_vertices[:, :2] - T_other[:2, 3], axis=1) < radius
+    return bool(np.all(target_vertices[over, 2] > top + 0.001))
 
 
 def _capture_pose_sample(out: Path, i: int, cell, cfg: PoseCaptureConfig, placement: _Placement, v: int,
@@ -456,11 +515,16 @@ def _check_view(cell, geo, T_part: np.ndarray, min_visible: float, margin: int) 
     import mujoco
 
     mujoco.mj_forward(cell.model, cell.data)
-    full = cell.rig.instances(cell.data, CAMERA) == 1
-    alone = cell.rig.instances(cell.data, CAMERA, hide_robot=True) == 1
-    n_alone = int(alone.sum())
-    if n_alone < 100 or full.sum() < min_visible * n_alone:
-        return None
+    if len(cell.parts_in_bin()) > 1:  # neighbours may hide part of it too: render it alone
+        vis, ids = cell.visibility(CAMERA)
+        full, v = ids == 1, vis.get(1)
+        if v is None or v.unoccluded_px < 100 or v.visible_fraction < min_visible:
+            return None
+    else:
+        full = cell.rig.instances(cell.data, CAMERA) == 1
+        n_alone = int((cell.rig.instances(cell.data, CAMERA, hide_robot=True) == 1).sum())
+        if n_alone < 100 or full.sum() < min_visible * n_alone:
+            return None
     box = mask_box(full)
     H, W = full.shape
     x, y, w, h = box

@@ -44,7 +44,8 @@ from binpick.synth.pose_captures import (
 from binpick.synth.writer import label_line
 
 __all__ = ["DetectorCaptureConfig", "OcclusionCaptureConfig", "capture_detector_samples",
-           "capture_occlusion_dataset", "load_detector_samples", "occlusion_label", "scan_camera_pose"]
+           "capture_occlusion_dataset", "DetectorSamples", "load_detector_samples", "occlusion_label",
+           "scan_camera_pose"]
 
 FORMAT_OCCLUSION = "binpick-occlusion-captures/1"
 FORMAT_DETECTOR = "binpick-hog-samples/1"
@@ -107,7 +108,9 @@ class DetectorCaptureConfig:
         n_scenes: cluttered bins, one scan view each; each gives positives, one negative image (the
             same view with the parts taken out) and a scene frame with its truth boxes.
         n_parts: parts per bin, drawn uniformly (inclusive).
-        camera_height_m, max_tilt_deg, view_half_range_m: the scan views (as the occlusion capture's).
+        camera_height_m, max_tilt_deg, view_half_range_m: the views: from the scan's height down to the
+            aligned view's (the controller's ``delta_m``, 0.3 m), tilted as far as the aligned views of
+            inclined parts are; the detector must find the part in every view the controller takes.
         positive_min_visible_fraction: parts at least this visible give positives.
         truth_min_visible_fraction: parts at least this visible count as ground truth of a scene
             (what a detector should find; for precision/recall).
@@ -118,10 +121,10 @@ class DetectorCaptureConfig:
         seed: every draw derives from it.
     """
 
-    n_scenes: int = 30
+    n_scenes: int = 40
     n_parts: tuple[int, int] = (6, 20)
-    camera_height_m: tuple[float, float] = (0.45, 0.65)
-    max_tilt_deg: float = 15.0
+    camera_height_m: tuple[float, float] = (0.3, 0.65)
+    max_tilt_deg: float = 30.0
     view_half_range_m: tuple[float, float] = (0.1, 0.07)
     positive_min_visible_fraction: float = 0.95
     truth_min_visible_fraction: float = 0.6
@@ -350,6 +353,7 @@ def _capture_detector_scene(out: Path, k: int, cell, cfg: DetectorCaptureConfig)
     frame, vis, ids = _scan_scene(cell, seed, cfg.seed, _HOG_STREAM, k, light, cfg.camera_height_m, cfg.max_tilt_deg,
                              cfg.view_half_range_m)
     truth = _detected_boxes(ids, vis, cfg.truth_min_visible_fraction, cfg.edge_margin_px, cfg.box_scale)
+    every = _detected_boxes(ids, vis, 0.0, 0, 1.0)  # every visible part: not a place for negatives
     positives = []
     for pid, box in truth.items():
         if vis[pid].visible_fraction < cfg.positive_min_visible_fraction:
@@ -369,21 +373,45 @@ def _capture_detector_scene(out: Path, k: int, cell, cfg: DetectorCaptureConfig)
     write_json_atomic(out / "scenes" / f"{k:06d}.json", {
         "scene": k, "seed": seed, "light": light, "n_parts": cell.config.n_parts, "frame": f"scenes/{k:06d}.png",
         "negative": f"negatives/{k:06d}.png", "boxes_px": [_r(b) for b in truth.values()],
-        "parts": list(truth), "positives": positives, "T_base_camera": _r(frame.T_base_camera)})
+        "parts": list(truth), "part_boxes_px": [_r(b) for b in every.values()], "positives": positives,
+        "T_base_camera": _r(frame.T_base_camera)})
 
 
-def load_detector_samples(folder: Path, scenes: slice | None = None
-                          ) -> tuple[list[np.ndarray], list[np.ndarray], list[np.ndarray], list[np.ndarray]]:
-    """Read :func:`capture_detector_samples`' folder as RGB uint8 arrays.
+@dataclass(frozen=True, eq=False)
+class DetectorSamples:
+    """:func:`capture_detector_samples`' folder read back as RGB uint8 arrays.
+
+    Attributes:
+        positives: positive patches.
+        negatives: negative (part-free) images.
+        frames: the scene frames.
+        boxes: per frame ``(M, 4)`` truth boxes, px (what a detector should find; for precision/recall).
+        part_boxes: per frame ``(K, 4)`` boxes of every visible part, px (where no window is a negative).
+    """
+
+    positives: list[np.ndarray]
+    negatives: list[np.ndarray]
+    frames: list[np.ndarray]
+    boxes: list[np.ndarray]
+    part_boxes: list[np.ndarray]
+
+    @property
+    def scenes(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """``(frame, part_boxes)`` pairs: :func:`~binpick.perception.hog_detector.train_detector`'s ``scenes``."""
+        return list(zip(self.frames, self.part_boxes))
+
+
+def load_detector_samples(folder: Path, scenes: slice | None = None) -> DetectorSamples:
+    """Read :func:`capture_detector_samples`' folder.
 
     Args:
         folder: the samples folder.
         scenes: which scenes (e.g. ``slice(0, 24)`` to train, ``slice(24, None)`` to test); None = all.
 
     Returns:
-        ``(positives, negatives, scene_frames, scene_boxes)``: positive patches, negative (part-free)
-        images, scene frames and their ``(M, 4)`` truth boxes — the inputs of
-        :func:`binpick.perception.hog_detector.train_detector` and ``evaluate_detections``.
+        The samples: the inputs of :func:`binpick.perception.hog_detector.train_detector` and
+        ``evaluate_detections``. Captures from before ``part_boxes_px`` was stored give the truth
+        boxes as part boxes.
     """
     root = Path(folder)
     mpath = root / "manifest.json"
@@ -398,11 +426,12 @@ def load_detector_samples(folder: Path, scenes: slice | None = None
             raise DatasetError(f"cannot read {path}: the capture is damaged, capture it again")
         return np.ascontiguousarray(img[..., ::-1])
 
-    pos, neg, frames, boxes = [], [], [], []
+    out = DetectorSamples([], [], [], [], [])
     for k in ks:
         s = json.loads((root / "scenes" / f"{k:06d}.json").read_text())
-        pos += [rgb(root / p["file"]) for p in s["positives"]]
-        neg.append(rgb(root / s["negative"]))
-        frames.append(rgb(root / s["frame"]))
-        boxes.append(np.asarray(s["boxes_px"], np.float64).reshape(-1, 4))
-    return pos, neg, frames, boxes
+        out.positives.extend(rgb(root / p["file"]) for p in s["positives"])
+        out.negatives.append(rgb(root / s["negative"]))
+        out.frames.append(rgb(root / s["frame"]))
+        out.boxes.append(np.asarray(s["boxes_px"], np.float64).reshape(-1, 4))
+        out.part_boxes.append(np.asarray(s.get("part_boxes_px", s["boxes_px"]), np.float64).reshape(-1, 4))
+    return out

@@ -10,7 +10,7 @@ from binpick.errors import ConfigError, UnknownNameError
 
 __all__ = ["TRAIN_KINDS", "TrainConfig", "default_train_config"]
 
-TRAIN_KINDS = ("locator", "segmenter", "unet", "normal", "position", "occlusion")
+TRAIN_KINDS = ("locator", "segmenter", "unet", "normal", "position", "occlusion", "grasp")
 
 
 @dataclass(frozen=True)
@@ -36,8 +36,10 @@ class TrainConfig:
         channel_shuffle: share of training images whose colour channels are shuffled (kinds with
             colour augmentation).
         contrast: range of the random contrast factor (kinds with colour augmentation).
-        class_weights: per-class cross-entropy weights of class-map kinds (``unet``): ``"none"`` or
-            ``"inverse_sqrt"`` (∝ 1/√pixel share, see :func:`binpick.training.tasks.class_weights`).
+        class_weights: per-class cross-entropy weights of class-map kinds (``unet``): ``"none"``,
+            ``"inverse_sqrt"`` (∝ 1/√pixel share) or ``"inverse"`` (∝ 1/share), see
+            :func:`binpick.training.tasks.class_weights`; for ``grasp`` the same rules weigh successful
+            against failed attempts (the positive weighting for datasets where successes are rare).
         seed: split, initialisation and batch order derive from it.
         threads: torch CPU threads.
         max_samples: use only the first N samples of the dataset (None = all).
@@ -55,7 +57,7 @@ class TrainConfig:
     augment: bool = True
     channel_shuffle: float = 0.5
     contrast: tuple[float, float] = (0.6, 1.4)
-    class_weights: Literal["none", "inverse_sqrt"] = "none"
+    class_weights: Literal["none", "inverse_sqrt", "inverse"] = "none"
     seed: int = 0
     threads: int = 2
     max_samples: int | None = None
@@ -80,8 +82,8 @@ class TrainConfig:
         if len(self.input_size) != 2 or min(int(s) for s in self.input_size) < 8:
             raise ConfigError(f"input_size must be (width, height) of at least 8 px, got {self.input_size!r}")
         object.__setattr__(self, "input_size", (int(self.input_size[0]), int(self.input_size[1])))
-        if self.class_weights not in ("none", "inverse_sqrt"):
-            raise UnknownNameError("class weighting", str(self.class_weights), ("none", "inverse_sqrt"))
+        if self.class_weights not in ("none", "inverse_sqrt", "inverse"):
+            raise UnknownNameError("class weighting", str(self.class_weights), ("none", "inverse_sqrt", "inverse"))
         if not 0.0 <= float(self.channel_shuffle) <= 1.0:
             raise ConfigError(f"channel_shuffle must be a share in [0, 1], got {self.channel_shuffle!r}")
         if len(self.contrast) != 2 or not 0.0 < float(self.contrast[0]) <= float(self.contrast[1]):
@@ -120,6 +122,9 @@ _DEFAULTS: dict[str, dict[str, Any]] = {
     "normal": {"epochs": 60, "batch_size": 32, "lr": 1e-3, "input_size": (64, 64), "patience": 0},
     "position": {"epochs": 60, "batch_size": 32, "lr": 1e-3, "input_size": (64, 64), "patience": 0},
     "occlusion": {"epochs": 40, "batch_size": 32, "lr": 1e-3, "input_size": (32, 32), "patience": 0},
+    # seed 003 §III-B: the grasp-angle network at binpick's scaled size (GraspAngleNet: 96×96 patches);
+    # 8-fold augmentation with the tried bin turned to match, best by the validation AUC
+    "grasp": {"epochs": 40, "batch_size": 64, "lr": 1e-3, "input_size": (96, 96), "patience": 0},
 }
 
 

@@ -17,6 +17,7 @@ import torch
 
 from binpick.errors import UnknownNameError
 from binpick.models.losses import alpha_from_areas, balanced_cross_entropy, mse_loss
+from binpick.training import grasp_task as _grasp
 from binpick.training import pose_tasks as _pose
 from binpick.training.config import TrainConfig
 from binpick.training.data import DatasetIndex, load_images, load_masks, load_points
@@ -170,12 +171,14 @@ def class_weights(share: np.ndarray, rule: str) -> np.ndarray:
     """Cross-entropy weight per class from its pixel ``share`` of the training masks.
 
     ``"none"``: all 1 (seed 002's plain categorical cross-entropy). ``"inverse_sqrt"``: ∝ 1/√share,
-    scaled so the pixel-weighted mean is 1; a class missing from the training split gets weight 1.
+    ``"inverse"``: ∝ 1/share (every class weighs alike in total), scaled so the pixel-weighted mean is 1;
+    a class missing from the training split gets weight 1.
     The thin border classes hold a few per cent of the pixels and the plain loss learns them last.
     """
     if rule == "none":
         return np.ones_like(share, dtype=np.float64)
-    w = np.where(share > 0, 1.0 / np.sqrt(np.maximum(share, 1e-12)), 0.0)
+    s = np.maximum(share, 1e-12)
+    w = np.where(share > 0, 1.0 / (s if rule == "inverse" else np.sqrt(s)), 0.0)
     w = w / float((w * share).sum())
     return np.where(share > 0, w, 1.0)
 
@@ -247,6 +250,20 @@ def _occlusion_spec() -> TaskSpec:
     )
 
 
+def _grasp_spec() -> TaskSpec:
+    """Seed 003 §III-B: grasp patch → 18 per-angle success logits; binary cross-entropy on the tried bin
+    only, 8-fold augmentation with the bin turned to match, best by the validation AUC."""
+    return TaskSpec(
+        kind="grasp", model_name="grasp", load=_pose_load(_grasp.load_grasp),
+        model_kwargs=lambda data, cfg: _grasp.grasp_kwargs(data.extras, cfg),
+        make_loss=lambda data: _grasp.grasp_loss(data.extras["outcome_weights"]),
+        target_tensor=lambda y: torch.from_numpy(y),
+        reduce_output=lambda out: out,
+        metrics=_grasp.grasp_metrics, metric="auc", higher_is_better=True, flip=None,
+        augment_batch=_grasp.augment_grasp_batch,
+    )
+
+
 TASKS: dict[str, TaskSpec] = {
     "locator": TaskSpec(
         kind="locator", model_name="locator", load=_load_locator,
@@ -276,6 +293,7 @@ TASKS: dict[str, TaskSpec] = {
     "normal": _normal_spec(),  # seed 001
     "position": _position_spec(),
     "occlusion": _occlusion_spec(),
+    "grasp": _grasp_spec(),  # seed 003
 }
 
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 import io
 import math
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,14 +40,15 @@ from binpick.training.config import TrainConfig
 from binpick.training.data import read_index, split_indices
 from binpick.training.tasks import TaskData, TaskSpec, get_task
 
-__all__ = ["CHECKPOINT", "CHECKPOINT_FORMAT", "load_checkpoint", "train_model"]
+__all__ = ["CHECKPOINT", "CHECKPOINT_FORMAT", "keep_freed_memory", "load_checkpoint", "load_resumable_checkpoint",
+           "progress_display", "save_checkpoint", "train_model"]
 
 CHECKPOINT = "checkpoint.pt"
 CHECKPOINT_FORMAT = "binpick-train-checkpoint/1"
 _RESUME_IGNORES = ("threads",)  # fields that do not change the result
 
 
-def _keep_freed_memory() -> None:
+def keep_freed_memory() -> None:
     """Ask glibc to keep freed blocks instead of returning them to the OS.
 
     The CPU allocator of PyTorch does not cache: every batch frees and re-allocates
@@ -87,7 +88,7 @@ def train_model(kind: str, data_dir: Path, out_dir: Path, config: TrainConfig, p
     out = Path(out_dir)
     prev_threads = torch.get_num_threads()
     torch.set_num_threads(config.threads)
-    _keep_freed_memory()
+    keep_freed_memory()
     # Flush denormals to zero: once trained, the U-Net's gradients on the dark bin images are full of
     # subnormal floats, which the CPU handles in microcode: an epoch became 14× slower without this.
     torch.set_flush_denormal(True)
@@ -103,10 +104,39 @@ def load_checkpoint(path: Path) -> dict[str, Any]:
     return torch.load(Path(path), map_location="cpu", weights_only=True)
 
 
-def _save_checkpoint(path: Path, state: dict[str, Any]) -> None:
+def save_checkpoint(path: Path, state: dict[str, Any]) -> None:
     buf = io.BytesIO()
     torch.save(state, buf)
     write_bytes_atomic(path, buf.getvalue())
+
+
+def load_resumable_checkpoint(path: Path, is_kind: Callable[[dict[str, Any]], bool], kind: str,
+                              config: dict[str, Any], fingerprint: str,
+                              comparable: Callable[[dict[str, Any]], dict[str, Any]]) -> dict[str, Any]:
+    """The checkpoint at ``path`` if a run of ``config`` on the dataset ``fingerprint`` may resume from it.
+
+    Args:
+        is_kind: whether the loaded checkpoint is of the expected format and model (``kind`` names it).
+        config: the run's comparable settings; ``comparable`` turns the checkpoint's into the same form.
+
+    Raises:
+        ConfigError: unreadable, another kind, other settings (named), or another dataset; each message
+            says to use a new folder or delete the file.
+    """
+    try:
+        ckpt = load_checkpoint(path)
+    except Exception as e:  # noqa: BLE001 — a damaged file (many error types): say which and how to start over
+        raise ConfigError(f"{path} is unreadable ({type(e).__name__}): delete it to train from scratch") from None
+    fix = f"use a new output folder or delete {path} to train from scratch"
+    if not is_kind(ckpt):
+        raise ConfigError(f"{path} is not {kind} ({ckpt.get('kind')!r}): {fix}")
+    old = comparable(ckpt["config"])
+    diff = sorted(k for k in set(old) | set(config) if old.get(k) != config.get(k))
+    if diff:
+        raise ConfigError(f"{path} was trained with other settings ({', '.join(diff)}): {fix}")
+    if ckpt.get("dataset_fingerprint") != fingerprint:
+        raise ConfigError(f"{path} was trained on another dataset: {fix}")
+    return ckpt
 
 
 def _comparable(config: dict[str, Any]) -> dict[str, Any]:
@@ -146,7 +176,7 @@ class _Run:
             "dataset_fingerprint": fingerprint, "n_train": len(train_idx), "n_val": len(val_idx),
             "input_shape": list(input_shape), "extras": data.extras, "binpick_version": __version__})
 
-        with _progress_display(self.progress) as show:
+        with progress_display(self.progress) as show:
             while not state["finished"]:
                 epoch = state["epoch"]  # 0-based index of the epoch about to run
                 t0, c0 = time.perf_counter(), time.process_time()
@@ -157,7 +187,7 @@ class _Run:
                        **{f"val_{k}": v for k, v in val.items()}, "lr": lr,
                        "seconds": time.perf_counter() - t0, "cpu_seconds": time.process_time() - c0}
                 self._end_epoch(state, row, model, sched)
-                _save_checkpoint(ckpt_path, {**state, "model": model.state_dict(), "optimizer": opt.state_dict(),
+                save_checkpoint(ckpt_path, {**state, "model": model.state_dict(), "optimizer": opt.state_dict(),
                                              "scheduler": sched.state_dict() if sched is not None else {}})
                 write_json_atomic(self.out / "history.json", state["history"])
                 show.epoch_done(row, spec.metric, cfg.epochs)
@@ -201,19 +231,9 @@ class _Run:
                 "best_epoch": 0, "best_state": {}, "bad_epochs": 0, "finished": False, "stopped": ""}
 
     def _resume(self, path: Path, fingerprint: str, model, opt, sched) -> dict[str, Any]:
-        try:
-            ckpt = load_checkpoint(path)
-        except Exception as e:  # noqa: BLE001 — a damaged file (many error types): say which and how to start over
-            raise ConfigError(f"{path} is unreadable ({type(e).__name__}): delete it to train from scratch") from None
-        fix = f"use a new output folder or delete {path} to train from scratch"
-        if ckpt.get("format") != CHECKPOINT_FORMAT or ckpt.get("kind") != self.spec.kind:
-            raise ConfigError(f"{path} is a checkpoint of another model kind ({ckpt.get('kind')!r}): {fix}")
-        old, new = _comparable(ckpt["config"]), _comparable(self.config.to_dict())
-        diff = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
-        if diff:
-            raise ConfigError(f"{path} was trained with other settings ({', '.join(diff)}): {fix}")
-        if ckpt.get("dataset_fingerprint") != fingerprint:
-            raise ConfigError(f"{path} was trained on another dataset: {fix}")
+        ckpt = load_resumable_checkpoint(path, lambda c: c.get("format") == CHECKPOINT_FORMAT and
+                                         c.get("kind") == self.spec.kind, f"a {self.spec.kind} checkpoint",
+                                         _comparable(self.config.to_dict()), fingerprint, _comparable)
         model.load_state_dict(ckpt.pop("model"))
         opt.load_state_dict(ckpt.pop("optimizer"))
         sched_state = ckpt.pop("scheduler")
@@ -338,7 +358,7 @@ class _RichDisplay(_Silent):
 
 
 @contextmanager
-def _progress_display(enabled: bool):
+def progress_display(enabled: bool):
     if not enabled:
         yield _Silent()
         return

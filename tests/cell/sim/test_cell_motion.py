@@ -126,3 +126,28 @@ def test_a_cup_half_over_an_edge_does_not_seal(box_cell):
     assert not box_cell.vacuum_sealed()
     box_cell.set_suction(False)
     box_cell.move_tool(make_T(DOWN, edge + np.array([0, 0, 0.1])), 0.2)
+
+
+def test_home_from_a_tilted_pose_falls_back_to_a_joint_move(box_cell):
+    from binpick.errors import UnreachableError
+
+    m = box_cell.motion
+    b = box_cell.config.bin
+    box_cell.move_tool(make_T(DOWN @ rotation_about_axis(np.array([1.0, 0.0, 0.0]), np.radians(30)),
+                              np.r_[b.center_xy_m, 0.35]))
+    calls = []
+    real = m.move_linear
+
+    def refuse_home(T, *a, **k):  # the straight path to home leaves the reach (as from some tilted poses)
+        if np.allclose(T, m.T_home):
+            calls.append(1)
+            raise UnreachableError("no IK solution on the straight path")
+        return real(T, *a, **k)
+
+    m.move_linear = refuse_home
+    try:
+        box_cell.home()
+    finally:
+        m.move_linear = real
+    assert calls and np.linalg.norm(box_cell.tool_pose()[:3, 3] - m.T_home[:3, 3]) < 2e-3
+    np.testing.assert_allclose(m.q_cmd, m.q_home)

@@ -1,4 +1,10 @@
-"""The embedded MuJoCo picking cell: arm, suction cup, cameras, lights, a bin of parts.
+"""The embedded MuJoCo picking cell: arm, suction cup or parallel-jaw gripper, cameras, lights, a bin of parts.
+
+The tool is chosen in the config (``tool.kind``, ``--set tool.kind=jaw``). Each
+tool answers its own calls (suction: ``set_suction``, ``vacuum_sealed``,
+``move_tool_until_sealed``; jaw: ``set_jaw_opening``, ``open_jaws``,
+``close_jaws``, ``jaw_opening_m``, ``grip_held``); the other tool's calls raise
+a ConfigError that says how to switch.
 
 :class:`SimCell` implements :class:`binpick.cell.interface.Cell` and, for the
 oracle and the benchmarks, :class:`binpick.cell.truth.GroundTruthSource`.
@@ -14,10 +20,11 @@ import numpy as np
 
 from binpick.cell.interface import Frame
 from binpick.cell.sim import ground_truth
-from binpick.cell.sim.config import CAMERA_NAMES, SimCellConfig
 from binpick.cell.sim.board import BoardSpec, board_corners_world, place_board
+from binpick.cell.sim.config import CAMERA_NAMES, SimCellConfig
 from binpick.cell.sim.faults import bump_velocities, corrupt_frame
 from binpick.cell.sim.ik import ArmIK
+from binpick.cell.sim.jaw_gripper import JawGripper
 from binpick.cell.sim.lens import add_depth_noise, add_sensor_noise
 from binpick.cell.sim.lights import apply_light_preset, set_ring_light
 from binpick.cell.sim.model_index import ModelIndex, index_model
@@ -30,7 +37,7 @@ from binpick.cell.sim.suction_cup import SuctionCup
 from binpick.cell.sim.workspace_layout import cell_workspace, in_box_xy
 from binpick.cell.truth import GraspCandidate, PartState, Visibility
 from binpick.cell.workspace import WorkspaceLimits
-from binpick.errors import UnknownNameError, WorkspaceViolationError
+from binpick.errors import ConfigError, UnknownNameError, WorkspaceViolationError
 from binpick.geometry.camera import project_points
 from binpick.geometry.transforms import R_from_quat_wxyz, invert_T, transform_points
 
@@ -46,7 +53,8 @@ class SimCell:
     def __init__(self, config: SimCellConfig | None = None) -> None:
         self.config = config or SimCellConfig()
         self.tool = self.config.tool
-        self.part_types = _load_part_types(self.config.parts, self.tool.cup_radius_m)
+        self.part_types = _load_part_types(self.config.parts, self.tool.cup_radius_m,
+                                           warn_unpickable=self.tool.kind == "suction")
         self.setups = {c.name: camera_setup(c) for c in self.config.cameras}
         self.ik = ArmIK(self.tool)
         self._workspace = cell_workspace(self.config.bin, self.tool)
@@ -73,7 +81,7 @@ class SimCell:
             self.rig.close()
         self.model = mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
-        self.index: ModelIndex = index_model(self.model, self.config.n_parts)
+        self.index: ModelIndex = index_model(self.model, self.config.n_parts, self.tool.kind)
         self.part_kind = {pid: kinds[pid - 1] for pid in self.index.part_ids}
         self.light = apply_light_preset(self.model, self.config.light, rng_light)
         set_ring_light(self.model, False)
@@ -83,7 +91,12 @@ class SimCell:
         self.status = {pid: "in_bin" for pid in self.index.part_ids}
         self.workspace_violations = 0
         self.refused_moves = 0
-        self.cup = SuctionCup(self.model, self.data, self.index, self.config, self._rng_faults)
+        self.cup: SuctionCup | None = None
+        self.jaw: JawGripper | None = None
+        if self.tool.kind == "jaw":
+            self.jaw = JawGripper(self.model, self.data, self.index, self.config)
+        else:
+            self.cup = SuctionCup(self.model, self.data, self.index, self.config, self._rng_faults)
         self._outside = False
         self._sealed_releases = 0
         self._last_frames: dict[str, np.ndarray] = {}
@@ -157,9 +170,11 @@ class SimCell:
             rgb = corrupt_frame(rgb, self._last_frames.get(camera, rgb), self._rng_faults)
             meta["corrupted"] = True
         self._last_frames[camera] = rgb
-        depth = self.rig.depth_m(self.data, camera) if setup.config.has_depth else None
+        depth = self.rig.sensor_depth_m(self.data, camera) if setup.config.has_depth else None
         if depth is not None and setup.config.depth_noise_m > 0:
             depth = add_depth_noise(depth, setup.config.depth_noise_m, self._rng_noise)
+        if setup.depth_intrinsics is not None:  # a separate depth sensor: its own pixels (interface.depth_intrinsics)
+            meta["depth_intrinsics"] = setup.depth_intrinsics
         return Frame(camera, rgb, depth, setup.intrinsics, self.rig.T_world_camera(self.data, camera),
                      float(self.data.time), meta)
 
@@ -167,6 +182,7 @@ class SimCell:
         self.motion.move_linear(np.asarray(T_base_tool, float), speed_m_s, self._check_path)
 
     def move_tool_until_sealed(self, T_base_tool: np.ndarray, speed_m_s: float | None = None) -> bool:
+        self._suction("move_tool_until_sealed")
         return self.motion.move_linear(np.asarray(T_base_tool, float), speed_m_s, self._check_path,
                                        stop=self.vacuum_sealed) or self.vacuum_sealed()
 
@@ -176,15 +192,54 @@ class SimCell:
     def tool_pose(self) -> np.ndarray:
         return self.motion.measured_tool_pose()
 
+    @property
+    def tool_kind(self) -> str:
+        """``"suction"`` or ``"jaw"`` (``tool.kind`` of the config)."""
+        return self.tool.kind
+
     def set_suction(self, on: bool) -> None:
-        if self.cup.set_pump(on):
+        if self._suction("set_suction").set_pump(on):
             self._sealed_releases += 1
             n = self.config.faults.bump_every_picks
             if n and self._sealed_releases % n == 0:
                 self._bump()
 
     def vacuum_sealed(self) -> bool:
-        return self.cup.sealed
+        return self._suction("vacuum_sealed").sealed
+
+    def set_jaw_opening(self, width_m: float) -> None:
+        """Move the fingers to a pad-to-pad opening of ``width_m`` metres at the closing speed, and wait
+        until they stop: at that opening, or on whatever is between them (pressing with at most
+        ``tool.jaw_force_n`` per pad). The arm holds its pose meanwhile."""
+        jaw = self._jaw("set_jaw_opening")
+        jaw.set_goal(float(width_m))
+        self.motion.hold(jaw.settled, jaw.move_time_s())
+
+    def open_jaws(self) -> None:
+        """Open fully (``tool.jaw_max_opening_m``)."""
+        self.set_jaw_opening(self._jaw("open_jaws").tool.jaw_max_opening_m)
+
+    def close_jaws(self) -> None:
+        """Close until the pads stop on a part or the jaws are shut; the squeeze is bounded by the force limit."""
+        self.set_jaw_opening(self._jaw("close_jaws").tool.jaw_min_opening_m)
+
+    def jaw_opening_m(self) -> float:
+        """Measured pad-to-pad opening, metres."""
+        return self._jaw("jaw_opening_m").opening_m()
+
+    def grip_held(self) -> bool:
+        """The grip check (seed 003's pressure sensor): both pads press on the same part and the
+        jaws are not shut on nothing. Call it after closing and lifting."""
+        mujoco.mj_forward(self.model, self.data)
+        return self._jaw("grip_held").read().held
+
+    def move_tool_until_contact(self, T_base_tool: np.ndarray, speed_m_s: float | None = None,
+                                force_n: float = 2.0) -> bool:
+        jaw = self._jaw("move_tool_until_contact")
+        if not force_n > 0:
+            raise ConfigError(f"force_n must be positive newtons, got {force_n}")
+        return self.motion.move_linear(np.asarray(T_base_tool, float), speed_m_s, self._check_path,
+                                       stop=lambda: jaw.push_n() > force_n)
 
     def wait(self, seconds: float) -> None:
         self.motion.hold(lambda: False, seconds)
@@ -203,15 +258,18 @@ class SimCell:
         )
 
     def grasp_candidates(self) -> tuple[GraspCandidate, ...]:
+        """Suction sites (the cup's footprint checked), whatever the tool: no jaw grasps yet."""
         geo = {pid: self.part_types[self.part_kind[pid]] for pid in self.index.part_ids}
-        live = [p for p in self._live_parts() if p != self.cup.held]
+        held = self.held_part()
+        live = [p for p in self._live_parts() if p != held]
         # The footprint checked is the cup plus a few millimetres: a lip that only
         # just fits leaks as soon as the part shifts under it.
         footprint = self.tool.cup_radius_m + FOOTPRINT_MARGIN_M
         return ground_truth.grasp_candidates(self.model, self.data, self.index, geo, live, footprint)
 
     def held_part(self) -> int | None:
-        return self.cup.held
+        """Ground truth: the part held by the vacuum, or squeezed by both jaws (the grip check)."""
+        return self.cup.held if self.cup is not None else self.jaw.held_part()
 
     def part_surface_points(self, part_id: int) -> np.ndarray:
         T = ground_truth.part_pose(self.data, self.index, part_id)
@@ -231,7 +289,8 @@ class SimCell:
         return ground_truth.visibility(self.model, self.data, self.index, self.rig, camera, self._live_parts())
 
     def render_truth(self, camera: str) -> dict[str, np.ndarray]:
-        """Noise- and fault-free RGB, depth (m) and instance ids of one camera."""
+        """Noise- and fault-free RGB, depth (m) and instance ids of one camera, all lined up with the RGB
+        (also for a camera with a separate depth sensor, whose own image ``capture`` gives)."""
         self._setup(camera)
         mujoco.mj_forward(self.model, self.data)
         return {
@@ -297,6 +356,20 @@ class SimCell:
             raise UnknownNameError("camera", camera, self.setups)
         return self.setups[camera]
 
+    def _suction(self, call: str) -> SuctionCup:
+        if self.cup is None:
+            raise ConfigError(f"{call}() is a suction-cup call, but this cell's tool is the {self.tool.kind} "
+                              "gripper; use set_jaw_opening/open_jaws/close_jaws/grip_held, or configure the "
+                              "suction cup with --set tool.kind=suction")
+        return self.cup
+
+    def _jaw(self, call: str) -> JawGripper:
+        if self.jaw is None:
+            raise ConfigError(f"{call}() is a parallel-jaw call, but this cell's tool is the {self.tool.kind} "
+                              "cup; use set_suction/vacuum_sealed, or configure the jaw gripper with "
+                              "--set tool.kind=jaw")
+        return self.jaw
+
     def _check_path(self, points_m: np.ndarray) -> None:
         reason = self._workspace.violation(points_m)
         if reason:
@@ -304,16 +377,22 @@ class SimCell:
             raise WorkspaceViolationError(f"move refused: {reason}")
 
     def _on_control_tick(self) -> None:
-        """Runs every control period: vacuum, part bookkeeping, limits."""
+        """Runs every control period: vacuum or finger servos, part bookkeeping, limits."""
         d, idx = self.data, self.index
-        self.cup.update()
+        if self.cup is not None:
+            self.cup.update()
+        else:
+            self.jaw.update()
         tcp = d.site_xpos[idx.tcp_site]
         outside = not self._measured_limits.allowed(tcp[None])[0]
         if outside and not self._outside:  # count excursions, not control periods
             self.workspace_violations += 1
         self._outside = outside
+        if self._settling:
+            return
+        held = self.held_part()
         for pid in self._live_parts():
-            if pid == self.cup.held or self._settling:
+            if pid == held:
                 continue
             p = d.qpos[idx.part_qpos[pid] : idx.part_qpos[pid] + 3]
             b = self.config.bin
@@ -325,11 +404,14 @@ class SimCell:
     def schedule_slip(self, within_s: float) -> None:
         """Fault hook called at the start of every move: a held part may slip off during
         transport (a move that starts above the bin's rim, not the lift out of the pile)."""
+        if self.cup is None:  # injected slips model a vacuum leak; the jaw has no such fault (yet)
+            return
         above_rim = self.data.site_xpos[self.index.tcp_site][2] > self.config.bin.wall_height_m + 0.05
         self.cup.maybe_slip(within_s, above_rim)
 
     def _bump(self) -> None:
-        live = [p for p in self._live_parts() if p != self.cup.held]
+        held = self.held_part()
+        live = [p for p in self._live_parts() if p != held]
         v = bump_velocities(len(live), self._rng_faults)
         for k, pid in enumerate(live):
             self.data.qvel[self.index.part_dof[pid] : self.index.part_dof[pid] + 6] = v[k]
@@ -367,15 +449,17 @@ class SimCell:
         self.model.body_gravcomp[self.index.part_body[pid]] = 0.0 if active else 1.0
 
 
-def _load_part_types(specs: tuple[str, ...], cup_radius_m: float) -> dict[str, PartGeometry]:
+def _load_part_types(specs: tuple[str, ...], cup_radius_m: float,
+                     warn_unpickable: bool = True) -> dict[str, PartGeometry]:
     """Geometry per distinct part spec, keyed by an MJCF-safe unique name."""
     out: dict[str, PartGeometry] = {}
     for spec in dict.fromkeys(specs):
         geo = load_part(spec, cup_radius_m=cup_radius_m)
-        if len(geo.suction_sites) == 0:
+        if warn_unpickable and len(geo.suction_sites) == 0:
             log.warning(
                 "part %s has no flat face where the %.0f mm suction cup fits: it cannot be picked by suction; "
-                "a smaller cup may fit (--set tool.cup_radius_m=0.008)", geo.name, 2e3 * cup_radius_m,
+                "a smaller cup may fit (--set tool.cup_radius_m=0.008), or the jaw gripper "
+                "(--set tool.kind=jaw)", geo.name, 2e3 * cup_radius_m,
             )
         key = re.sub(r"[^A-Za-z0-9_]", "_", geo.name) or "part"
         while key in out:

@@ -4,18 +4,33 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
 
 from binpick.errors import ConfigError, UnknownNameError
 
 CAMERA_NAMES: tuple[str, ...] = ("overhead", "wrist_left", "wrist_right", "wrist_center")
 LIGHT_PRESETS: tuple[str, ...] = ("strong", "weak", "mixed")
+TOOL_KINDS: tuple[str, ...] = ("suction", "jaw")
 
 Dist5 = tuple[float, float, float, float, float]
 
 
 @dataclass(frozen=True)
 class CameraConfig:
-    """One camera: resolution, vertical field of view, lens distortion, noise."""
+    """One camera: resolution, vertical field of view, lens distortion, noise.
+
+    Depth (``has_depth``) is by default registered to the colour image: the same
+    pixels and intrinsics. ``depth_size_px = (width, height)`` gives the camera a
+    separate depth sensor instead, as a Kinect's (seed 003: 512 x 424 depth,
+    1920 x 1080 colour): an ideal pinhole at the same pose (no lens distortion: a
+    depth camera's image is usually delivered undistorted) with that size and
+    ``depth_fovy_deg`` (None: the colour camera's ``fovy_deg``), with the same
+    depth noise. Its frames then carry ``meta["depth_intrinsics"]``
+    (:func:`binpick.cell.interface.depth_intrinsics`).
+    ``--set cameras.overhead.depth_size_px=[512,424]``.
+    """
 
     name: str
     width: int = 640
@@ -25,6 +40,8 @@ class CameraConfig:
     noise_sigma_dn: float = 0.0  # gaussian sensor noise, 8-bit digital numbers
     has_depth: bool = False
     depth_noise_m: float = 0.0  # gaussian depth noise σ at 1 m; grows with the square of the depth
+    depth_size_px: tuple[int, int] | None = None  # (width, height) of a separate depth sensor; None: registered
+    depth_fovy_deg: float | None = None  # the separate depth sensor's vertical field of view; None: fovy_deg
 
     def __post_init__(self) -> None:
         if self.name not in CAMERA_NAMES:
@@ -37,6 +54,17 @@ class CameraConfig:
             raise ConfigError(f"camera {self.name}: dist needs 5 values k1,k2,p1,p2,k3")
         if self.depth_noise_m < 0:
             raise ConfigError(f"camera {self.name}: depth_noise_m must be >= 0, got {self.depth_noise_m}")
+        if self.depth_size_px is not None:
+            if not self.has_depth:
+                raise ConfigError(f"camera {self.name}: depth_size_px needs a depth camera (has_depth=true)")
+            if len(self.depth_size_px) != 2 or not all(16 <= int(v) <= 2048 for v in self.depth_size_px):
+                raise ConfigError(f"camera {self.name}: depth_size_px {self.depth_size_px} must be (width, height) "
+                                  "within 16..2048 pixels")
+        elif self.depth_fovy_deg is not None:
+            raise ConfigError(f"camera {self.name}: depth_fovy_deg is the separate depth sensor's; set its "
+                              "depth_size_px too, e.g. --set cameras.overhead.depth_size_px=[512,424]")
+        if self.depth_fovy_deg is not None and not 5.0 <= self.depth_fovy_deg <= 120.0:
+            raise ConfigError(f"camera {self.name}: depth_fovy_deg {self.depth_fovy_deg} outside 5..120")
 
 
 def default_cameras() -> tuple[CameraConfig, ...]:
@@ -67,18 +95,75 @@ class BinConfig:
 
 @dataclass(frozen=True)
 class ToolGeometry:
-    """Dimensions of the suction tool, metres, in the flange frame (+z out).
+    """The tool on the flange, metres, in the flange frame (+z out of the tool).
+
+    ``kind`` picks a suction cup (the default) or a parallel-jaw gripper
+    (``--set tool.kind=jaw``); both hang on the same rod under the same camera
+    bar, and both put the tool centre point ``lip_offset_m`` out from the
+    flange: on the cup's lip, or midway between the finger tips.
 
     A smaller cup (``--set tool.cup_radius_m=0.01``) suits parts with narrow faces.
+
+    Jaw fields (unused by the suction tool): the fingers close along the tool's
+    x axis; ``jaw_*_opening_m`` is the pad-to-pad distance. ``jaw_min_opening_m``
+    > 0 models a gripper that "still has a distance when it is closed" (seed
+    003: too thin a handle slips through). ``jaw_force_n`` bounds the squeeze
+    of each pad; ``jaw_closing_speed_m_s`` is the rate at which the opening
+    shrinks (both fingers together).
     """
 
+    kind: Literal["suction", "jaw"] = "suction"
     cup_radius_m: float = 0.015
     cup_height_m: float = 0.012
     rod_radius_m: float = 0.008
-    lip_offset_m: float = 0.235  # flange face to cup lip
+    lip_offset_m: float = 0.235  # flange face to cup lip (suction) or finger tips (jaw)
     camera_offset_m: float = 0.045  # flange face to the camera bar's lenses
     stereo_baseline_m: float = 0.15
     center_camera_offset_y_m: float = 0.035
+    jaw_max_opening_m: float = 0.085  # a Robotiq 2F-85-like stroke
+    jaw_min_opening_m: float = 0.0
+    finger_length_m: float = 0.045  # palm to finger tip, along the tool axis
+    finger_width_m: float = 0.022  # pad width, across the closing direction (tool y)
+    finger_thickness_m: float = 0.008  # along the closing direction (tool x)
+    jaw_force_n: float = 40.0  # squeeze of each pad at most (position servo force limit)
+    jaw_closing_speed_m_s: float = 0.1
+
+    def __post_init__(self) -> None:
+        if self.kind not in TOOL_KINDS:
+            raise UnknownNameError("tool kind", self.kind, TOOL_KINDS)
+        if self.kind == "jaw":  # the suction tool's fields are checked where they are used, as before
+            self._check_jaw()
+
+    def _check_jaw(self) -> None:
+        for f in ("jaw_max_opening_m", "finger_length_m", "finger_width_m", "finger_thickness_m", "jaw_force_n",
+                  "jaw_closing_speed_m_s"):
+            if not getattr(self, f) > 0:
+                raise ConfigError(f"tool.{f} = {getattr(self, f)} must be positive")
+        if not 0.0 <= self.jaw_min_opening_m < self.jaw_max_opening_m:
+            raise ConfigError(f"tool.jaw_min_opening_m = {self.jaw_min_opening_m} must be within "
+                              f"0..jaw_max_opening_m ({self.jaw_max_opening_m})")
+        if self.finger_length_m > self.lip_offset_m - self.camera_offset_m - 0.05:
+            raise ConfigError(f"tool.finger_length_m = {self.finger_length_m} leaves no room for the palm and rod "
+                              f"between the camera bar and the tips (lip_offset_m = {self.lip_offset_m})")
+
+    def identity(self) -> dict[str, object]:
+        """The fields that shape the tool in use (what a cache key of models made with it must hold):
+        a suction tool's are the cup, rod and camera fields (no ``kind``: keys made before the jaw
+        existed stay valid), a jaw's add its kind and the jaw fields and drop the cup's."""
+        d = dataclasses.asdict(self)
+        jaw = {"jaw_max_opening_m", "jaw_min_opening_m", "finger_length_m", "finger_width_m", "finger_thickness_m",
+               "jaw_force_n", "jaw_closing_speed_m_s"}
+        if self.kind == "suction":
+            return {k: v for k, v in d.items() if k not in jaw | {"kind"}}
+        return {k: v for k, v in d.items() if k not in {"cup_radius_m", "cup_height_m"}}
+
+    @property
+    def footprint_radius_m(self) -> float:
+        """Radius around the tool axis that the tool's end may sweep, metres: the cup's rim,
+        or the outer faces of the fully open fingers (any yaw)."""
+        if self.kind == "suction":
+            return self.cup_radius_m
+        return float(np.hypot(self.jaw_max_opening_m / 2 + self.finger_thickness_m, self.finger_width_m / 2))
 
 
 @dataclass(frozen=True)
@@ -151,4 +236,11 @@ class SimCellConfig:
         raise UnknownNameError("camera", name, CAMERA_NAMES)
 
     def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        """The config as plain data; a camera's unset depth-sensor fields (None) are left out, so the
+        dict, and every cache key made from it, is what it was before cameras could have one."""
+        d = dataclasses.asdict(self)
+        for cam in d["cameras"]:
+            for k in ("depth_size_px", "depth_fovy_deg"):
+                if cam[k] is None:
+                    del cam[k]
+        return d

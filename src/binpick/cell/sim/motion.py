@@ -168,22 +168,47 @@ class ArmMotion:
         return qs
 
     def move_home(self, check_path: Callable[[np.ndarray], None]) -> None:
+        """Up to the safe height, then home: a straight move where the arm can follow one, else a joint
+        move (a robot's "movej"): from a tilted pose the straight path to home can leave the arm's reach."""
         low_z = self._safe_height()
         T = self.T_cmd.copy()
         if T[2, 3] < low_z:
             T[2, 3] = low_z + 0.02
             self.move_linear(T, None, check_path)
-        self.move_linear(self.T_home, None, check_path)
+        try:
+            self.move_linear(self.T_home, None, check_path)
+        except UnreachableError:
+            self.move_joints(self.q_home, check_path)
+
+    def move_joints(self, q_goal: np.ndarray, check_path: Callable[[np.ndarray], None],
+                    max_joint_speed_rad_s: float = 1.0) -> None:
+        """Interpolate the joints linearly to ``q_goal`` at most ``max_joint_speed_rad_s``; the tool
+        centre's path (forward kinematics of the samples) is checked against the workspace first."""
+        q0 = self.q_cmd.copy()
+        q_goal = np.asarray(q_goal, float)
+        n = max(2, int(np.ceil(np.abs(q_goal - q0).max() / (max_joint_speed_rad_s * self.cfg.control_dt_s))))
+        qs = [q0 + (q_goal - q0) * (k / n) for k in range(n + 1)]
+        check_path(np.array([self.ik.forward(q)[:3, 3] for q in qs[::max(1, n // 60)] + [q_goal]]))
+        for k in range(1, len(qs)):
+            self._advance(qs[k - 1], qs[k])
+        self.q_cmd, self.T_cmd = q_goal.copy(), self.ik.forward(q_goal)
+        self.hold(self._on_target, self.cfg.motion.settle_timeout_s)
 
     def _safe_height(self) -> float:
         return self.cfg.bin.wall_height_m + 0.05
 
     # ------------------------------------------------------------ planning
     def reachable_pose(self, T: np.ndarray, yaw_search: bool, workspace: WorkspaceLimits) -> np.ndarray | None:
-        """First yaw variant of T that IK reaches without the robot touching anything but with its cup."""
+        """First yaw variant of T that IK reaches without the robot touching anything but with its cup
+        (or fingers). Suction: any of ``yaw_candidates``; jaw: T or T turned by a half turn."""
         if workspace.violation(T[:3, 3][None]):
             return None
-        for yaw in yaw_candidates(yaw_search):
+        # A jaw turned about its axis grasps differently; only a half turn grasps the same way.
+        if self.cfg.tool.kind == "suction":
+            yaws = yaw_candidates(yaw_search)
+        else:
+            yaws = [0.0, np.pi] if yaw_search else [0.0]
+        for yaw in yaws:
             Ty = T.copy()
             Ty[:3, :3] = T[:3, :3] @ rotation_about_axis(np.array([0.0, 0.0, 1.0]), yaw)
             r = self.ik.solve(Ty, self.q_bin, FINAL_TOL_M, FINAL_TOL_RAD)
@@ -196,16 +221,16 @@ class ArmMotion:
         return None
 
     def collision_free(self, q: np.ndarray) -> bool:
-        """Whether the arm at q touches nothing with any geom other than its suction cup."""
+        """Whether the arm at q touches nothing with any geom other than its suction cup or fingers."""
         s = self._scratch
         s.qpos[:] = self.data.qpos
         s.qpos[self.index.arm_qpos] = q
         mujoco.mj_fwdPosition(self.model, s)
-        robot, cup = self.index.robot_bodies, self.index.cup_body
+        robot, tool = self.index.robot_bodies, self.index.tool_contact_bodies
         body = self.model.geom_bodyid
         for c in s.contact[: s.ncon]:
             b1, b2 = int(body[c.geom1]), int(body[c.geom2])
-            if (b1 in robot) == (b2 in robot) or cup in (b1, b2):
+            if (b1 in robot) == (b2 in robot) or b1 in tool or b2 in tool:
                 continue
             if c.dist < -CONTACT_TOLERANCE_M:
                 return False

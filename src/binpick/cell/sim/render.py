@@ -5,6 +5,11 @@ that it covers every pixel of the distorted image), which is then warped
 through the camera's lens distortion. RGB, depth and segmentation go through
 the same warp (depth and ids with nearest sampling), so every ground-truth
 image lines up with the RGB pixel for pixel.
+
+A camera with a separate depth sensor (``CameraConfig.depth_size_px``) measures
+depth with :meth:`CameraRig.sensor_depth_m` instead: an undistorted pinhole render
+at the same pose with the sensor's size and field of view
+(:attr:`CameraSetup.depth_intrinsics`).
 """
 
 from __future__ import annotations
@@ -35,6 +40,15 @@ class CameraSetup:
         r = self.lens.render
         return CameraCanvas(r.width, r.height, math.degrees(self.lens.render_fovy_rad))
 
+    @property
+    def depth_intrinsics(self) -> CameraIntrinsics | None:
+        """The separate depth sensor's pinhole (no distortion, centred principal point), None without one."""
+        c = self.config
+        if c.depth_size_px is None:
+            return None
+        fovy = c.fovy_deg if c.depth_fovy_deg is None else c.depth_fovy_deg
+        return CameraIntrinsics.from_fovy(int(c.depth_size_px[0]), int(c.depth_size_px[1]), math.radians(fovy))
+
 
 def camera_setup(cfg: CameraConfig) -> CameraSetup:
     """Intrinsics and lens warp of one configured camera."""
@@ -57,7 +71,10 @@ class CameraRig:
             self._parts_only.geomgroup[g] = 1 if g in (0, 2) else 0
 
     def _renderer(self, setup: CameraSetup) -> mujoco.Renderer:
-        key = (setup.lens.render.height, setup.lens.render.width)
+        return self._renderer_of(setup.lens.render.height, setup.lens.render.width)
+
+    def _renderer_of(self, height: int, width: int) -> mujoco.Renderer:
+        key = (height, width)
         if key not in self._renderers:
             self._renderers[key] = mujoco.Renderer(self.model, height=key[0], width=key[1])
         return self._renderers[key]
@@ -86,6 +103,25 @@ class CameraRig:
         finally:
             r.disable_depth_rendering()
         return apply_lens(setup.lens, depth, nearest=True)
+
+    def sensor_depth_m(self, data: mujoco.MjData, camera: str) -> np.ndarray:
+        """What the camera's depth sensor sees (noise-free): :meth:`depth_m` when depth is registered
+        to the colour image, else the separate sensor's ``(H_d, W_d)`` undistorted pinhole render."""
+        setup = self.setups[camera]
+        intr = setup.depth_intrinsics
+        if intr is None:
+            return self.depth_m(data, camera)
+        r = self._renderer_of(intr.height, intr.width)
+        cid = self.model.camera(camera).id
+        fovy = float(self.model.cam_fovy[cid])  # the colour render canvas's; the sensor's only for this render
+        self.model.cam_fovy[cid] = math.degrees(2.0 * math.atan((intr.height / 2.0) / intr.fy))
+        r.enable_depth_rendering()
+        try:
+            r.update_scene(data, camera=camera, scene_option=self.option)
+            return r.render().astype(np.float32)
+        finally:
+            r.disable_depth_rendering()
+            self.model.cam_fovy[cid] = fovy
 
     def geom_ids(self, data: mujoco.MjData, camera: str) -> np.ndarray:
         """(H,W) int32 id of the geom seen at each pixel, −1 for none."""

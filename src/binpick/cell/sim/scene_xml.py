@@ -20,6 +20,7 @@ from binpick.cell.sim.robot_xml import (
     arm_actuators_xml,
     arm_defaults_xml,
     robot_body_xml,
+    tool_equalities_xml,
 )
 
 # Rays that should see what a camera sees of the scene, but not the robot: world + part visuals.
@@ -143,13 +144,14 @@ def scene_xml(
         part_types: geometry per part type name (a key per distinct type).
         instances: (part id, type name, initial position (3,), quaternion wxyz (4,)) per part.
         canvases: render canvas per camera name.
-        tool: suction tool dimensions.
+        tool: tool kind and dimensions.
         rng: randomness for interferents (consumed in a fixed order).
     """
     b = cfg.bin
     ov = canvases["overhead"]
-    offw = max(c.width for c in canvases.values())
-    offh = max(c.height for c in canvases.values())
+    depth_px = [c.depth_size_px for c in cfg.cameras if c.depth_size_px is not None]  # separate depth sensors
+    offw = max([c.width for c in canvases.values()] + [int(w) for w, _ in depth_px])
+    offh = max([c.height for c in canvases.values()] + [int(h) for _, h in depth_px])
     wrist_fovy = {n: canvases[n].fovy_deg for n in ("wrist_left", "wrist_right", "wrist_center")}
     assets = "\n".join(_mesh_assets(n, p) for n, p in part_types.items())
     materials = "\n".join(
@@ -206,11 +208,10 @@ def scene_xml(
     {robot_body_xml(tool, wrist_fovy)}
   </worldbody>
   <actuator>
-    {arm_actuators_xml(cfg.suction_gain_n)}
+    {arm_actuators_xml(tool, cfg.suction_gain_n)}
   </actuator>
   <equality>
-    <!-- The vacuum's hold on a sealed part: switched on at the seal, off at release or overload. -->
-    {"".join(f'<weld name="grip_{i}" body1="cup" body2="part_{i}" active="false" solref="0.005 1"/>' for i, *_ in instances)}
+    {tool_equalities_xml(tool, [i for i, *_ in instances])}
   </equality>
 </mujoco>
 """

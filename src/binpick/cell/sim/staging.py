@@ -23,6 +23,8 @@ homogeneous transforms in metres.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import mujoco
 import numpy as np
 
@@ -30,7 +32,8 @@ from binpick.cell.sim.cell import SimCell
 from binpick.errors import ConfigError
 from binpick.geometry.transforms import _check_T, quat_wxyz_from_R
 
-__all__ = ["pose_part", "reseed_sensor_noise", "teleport_tool"]
+__all__ = ["CellState", "park_part", "pose_part", "reseed_sensor_noise", "restore_state", "save_state",
+           "teleport_tool"]
 
 
 def teleport_tool(cell: SimCell, T_base_tool: np.ndarray, q_seed: np.ndarray | None = None,
@@ -91,6 +94,50 @@ def pose_part(cell: SimCell, part_id: int, T_world_part: np.ndarray) -> None:
     cell._unpark(part_id, T[:3, 3].copy(), quat_wxyz_from_R(T[:3, :3]))
     v = cell.index.part_dof[part_id]
     cell.data.qvel[v: v + 6] = 0.0
+    mujoco.mj_forward(cell.model, cell.data)
+
+
+@dataclass(frozen=True, eq=False)
+class CellState:
+    """A snapshot of the simulated world (:func:`save_state`): physics state and part statuses."""
+
+    physics: np.ndarray
+    status: dict[int, str]
+    q_cmd: np.ndarray
+    T_cmd: np.ndarray
+
+
+_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+
+
+def save_state(cell: SimCell) -> CellState:
+    """The whole simulated state (time, joints, velocities, actuators, controls, welds), to try several
+    things from the same scene (:func:`restore_state`): a simulator can put the world back, a robot
+    cannot, so data gathering may, a controller must not."""
+    buf = np.empty(mujoco.mj_stateSize(cell.model, _STATE))
+    mujoco.mj_getState(cell.model, cell.data, buf, _STATE)
+    return CellState(buf, dict(cell.status), cell.motion.q_cmd.copy(), cell.motion.T_cmd.copy())
+
+
+def restore_state(cell: SimCell, state: CellState) -> None:
+    """Put the cell back to ``state`` exactly (parts parked since are unparked where they were; the
+    jaws, if any, open at rest as in a fresh episode). A suction cup's pump and hold are not part of
+    the snapshot: restore with the pump off."""
+    mujoco.mj_setState(cell.model, cell.data, state.physics, _STATE)
+    for pid, status in state.status.items():
+        cell.status[pid] = status
+        cell._set_part_active(pid, status == "in_bin")
+    cell.motion.q_cmd, cell.motion.T_cmd = state.q_cmd.copy(), state.T_cmd.copy()
+    if cell.jaw is not None:
+        cell.jaw.set_open_instantly()
+    mujoco.mj_forward(cell.model, cell.data)
+
+
+def park_part(cell: SimCell, part_id: int) -> None:
+    """Take part ``part_id`` out of the scene (out of sight, no collisions; status ``pending``)."""
+    if part_id not in cell.index.part_ids:
+        raise ConfigError(f"part id {part_id} is not in the cell; valid ids: {list(cell.index.part_ids)}")
+    cell._park(part_id, "pending")
     mujoco.mj_forward(cell.model, cell.data)
 
 

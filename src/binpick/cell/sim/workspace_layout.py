@@ -14,16 +14,21 @@ FLOOR_PRESS_M = 0.005  # a cup may be pressed this far past the floor's surface 
 
 
 def cell_workspace(bin_cfg: BinConfig, tool: ToolGeometry) -> WorkspaceLimits:
-    """Reach box around the arm; low (below the rim) only inside the bin or the tray."""
-    shrink = tool.cup_radius_m + SIDE_CLEARANCE_M
+    """Reach box around the arm; low (below the rim) only inside the bin or the tray.
+
+    The low zones keep the tool's footprint (the cup, or the open fingers at any yaw)
+    clear of the walls; rigid finger tips may reach the floor but not be pressed past it.
+    """
+    shrink = tool.footprint_radius_m + SIDE_CLEARANCE_M
+    press = FLOOR_PRESS_M if tool.kind == "suction" else 0.0
     low_z = bin_cfg.wall_height_m + WALL_CLEARANCE_M
     return WorkspaceLimits(
         reach=Box((-0.30, -0.60, 0.0), (0.90, 0.80, 1.00)),
         low_z_m=low_z,
         low_zones=(
             ("bin", _interior(bin_cfg.center_xy_m, bin_cfg.inner_size_m, shrink,
-                              bin_cfg.floor_thickness_m - FLOOR_PRESS_M, low_z)),
-            ("tray", _interior(bin_cfg.tray_center_xy_m, bin_cfg.tray_inner_size_m, shrink, 0.01 - FLOOR_PRESS_M, low_z)),
+                              bin_cfg.floor_thickness_m - press, low_z)),
+            ("tray", _interior(bin_cfg.tray_center_xy_m, bin_cfg.tray_inner_size_m, shrink, 0.01 - press, low_z)),
         ),
     )
 

@@ -10,10 +10,10 @@ import pytest
 import trimesh
 
 from binpick.cell.sim.parts import PartGeometry, builtin_part_names, load_part
-from binpick.cell.sim.parts.builtin import BUILTIN_PARTS
+from binpick.cell.sim.parts.builtin import BUILTIN_PARTS, JAW_ONLY_PARTS
 from binpick.errors import ConfigError, UnknownNameError
 
-CONVEX = {"cuboid", "cube", "octagonal_prism"}
+CONVEX = {"cuboid", "cube", "octagonal_prism", "shaver_handle", "tin_can", "soap_bar"}
 NAMES = builtin_part_names()
 
 
@@ -36,8 +36,11 @@ def _in_any_hull(p: PartGeometry, point: np.ndarray) -> bool:
 
 
 def test_names() -> None:
-    assert set(NAMES) == {"bracket", "cuboid", "cube", "octagonal_prism", "hinge_plate"}
+    assert set(NAMES) == {"bracket", "cuboid", "cube", "octagonal_prism", "hinge_plate",
+                          "shaver_handle", "tin_can", "soap_bar"}
     assert list(NAMES) == sorted(NAMES)
+    # photo sessions' interferents are the first non-target names: the jaw parts come last
+    assert list(NAMES[:5]) == sorted({"bracket", "cuboid", "cube", "octagonal_prism", "hinge_plate"})
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -87,7 +90,7 @@ def test_hulls_are_convex_and_cover_the_part(parts: dict[str, PartGeometry], nam
 def test_suction_sites_lie_on_the_surface(
     parts: dict[str, PartGeometry], name: str, closest_on_surface
 ) -> None:
-    p = parts[name]
+    p = parts[name] if name not in JAW_ONLY_PARTS else load_part(name, cup_radius_m=0.006)
     assert len(p.suction_sites) >= 1
     np.testing.assert_allclose(np.linalg.norm(p.suction_normals, axis=1), 1.0, atol=1e-9)
     dist, normal = closest_on_surface(p.visual_vertices, p.visual_faces, p.suction_sites)
@@ -104,6 +107,17 @@ def test_dimensions(parts: dict[str, PartGeometry]) -> None:
     assert ext["octagonal_prism"][0] == pytest.approx(80.0)
     assert ext["octagonal_prism"][2] == pytest.approx(40.0)
     np.testing.assert_allclose(ext["hinge_plate"], [120, 70, 16], atol=1e-6)
+    np.testing.assert_allclose(ext["shaver_handle"], [120, 16, 16], atol=1e-6)
+    np.testing.assert_allclose(ext["tin_can"], [40, 40, 60], atol=1e-6)
+    np.testing.assert_allclose(ext["soap_bar"], [60, 40, 30], atol=1e-6)
+
+
+def test_jaw_parts_sites() -> None:
+    # the handle is too narrow for the default 30 mm cup anywhere; the can only on its ends
+    assert load_part("shaver_handle").suction_sites.shape == (0, 3)
+    np.testing.assert_allclose(load_part("tin_can").suction_normals, [[0, 0, 1], [0, 0, -1]])
+    assert load_part("tin_can").symmetric_about_z and not load_part("shaver_handle").symmetric_about_z
+    assert len(load_part("soap_bar").suction_sites) == 4  # top, bottom and the two 44 mm long sides
 
 
 def test_bracket_is_a_hollow_hat(parts: dict[str, PartGeometry], closest_on_surface) -> None:

@@ -1,9 +1,14 @@
-"""The registry of built-in parametric parts and the three convex prisms.
+"""The registry of built-in parametric parts and the convex prisms.
 
 ``cuboid``, ``cube`` and ``octagonal_prism`` are the objects of a U-Net
 bin-picking paper; ``bracket`` and ``hinge_plate`` live in their own modules.
-Every part is built in metres and recentred on its centre of mass; z is its
-main face normal.
+``shaver_handle``, ``tin_can`` and ``soap_bar`` are household objects for the
+parallel-jaw gripper (seed 003 grasps a shaver and a bottle): a long thin bar
+that fits the jaws only crosswise, a round can, a block. Every part is built in
+metres and recentred on its centre of mass; z is its main face normal.
+
+The jaw parts' names sort after the first five on purpose: photo sessions take
+the first non-target names in sorted order as interferents, so those stay the same.
 """
 
 from __future__ import annotations
@@ -21,6 +26,13 @@ CUBOID_SIZE_M = (0.060, 0.040, 0.035)  # x, y, z
 CUBE_EDGE_M = 0.040
 OCTAGON_ACROSS_FLATS_M = 0.080
 OCTAGON_HEIGHT_M = 0.040
+SHAVER_HANDLE_SIZE_M = (0.120, 0.016, 0.016)  # x (long axis), y, z
+SHAVER_HANDLE_CHAMFER_M = 0.003  # on the four long edges: a handle, not a sharp bar
+TIN_CAN_DIAMETER_M = 0.040
+TIN_CAN_HEIGHT_M = 0.060
+TIN_CAN_SIDES = 32
+SOAP_BAR_SIZE_M = (0.060, 0.040, 0.030)
+SOAP_BAR_CHAMFER_M = 0.008  # on the four vertical edges
 
 
 def _prism_sites(
@@ -102,13 +114,56 @@ def octagonal_prism(cup_radius_m: float) -> PartGeometry:
     )
 
 
+def _chamfered_rectangle(sx: float, sy: float, c: float) -> np.ndarray:
+    """(8,2) counter-clockwise ``sx`` x ``sy`` rectangle centred at 0 with its corners cut by ``c``."""
+    hx, hy = sx / 2, sy / 2
+    return np.array([[-hx + c, -hy], [hx - c, -hy], [hx, -hy + c], [hx, hy - c],
+                     [hx - c, hy], [-hx + c, hy], [-hx, hy - c], [-hx, -hy + c]])
+
+
+def shaver_handle(cup_radius_m: float) -> PartGeometry:
+    """120 x 16 x 16 mm grey bar along x, long edges chamfered 3 mm (a shaver's handle).
+
+    Narrower than a 30 mm cup everywhere: a jaw part. Grasped across (16 mm) it fits the
+    jaws; along its length (120 mm) it does not.
+    """
+    length, sy, sz = SHAVER_HANDLE_SIZE_M
+    # Extrude the chamfered cross-section (y, z) along x: build along z, then rotate the
+    # axes cyclically (x, y, z) -> (y, z, x), a proper rotation, so faces stay outward.
+    section = _chamfered_rectangle(sy, sz, SHAVER_HANDLE_CHAMFER_M)
+    v, f = prism(section, -0.5 * length, 0.5 * length)
+    points, normals, clear = _prism_sites(section, length)
+    to_part = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # part = to_part @ build
+    v, points, normals = v @ to_part.T, points @ to_part.T, normals @ to_part.T
+    sites, normals = keep_sites_that_fit(points, normals, clear, cup_radius_m)
+    return make_part(name="shaver_handle", vertices=v, faces=f, hulls=[(v, f)], sites=sites, normals=normals,
+                     rgba=(0.62, 0.64, 0.68, 1.0), symmetric_about_z=False, source="builtin:shaver_handle")
+
+
+def tin_can(cup_radius_m: float) -> PartGeometry:
+    """Ø 40 x 60 mm can (a 32-sided prism), axis along z: rolls when it lies on its side."""
+    poly = regular_polygon(TIN_CAN_SIDES, TIN_CAN_DIAMETER_M)
+    return _convex_prism_part("tin_can", poly, TIN_CAN_HEIGHT_M, (0.85, 0.62, 0.12, 1.0), True, cup_radius_m)
+
+
+def soap_bar(cup_radius_m: float) -> PartGeometry:
+    """60 x 40 x 30 mm white block, vertical edges chamfered 8 mm; the 60 x 40 face is normal to z."""
+    sx, sy, sz = SOAP_BAR_SIZE_M
+    poly = _chamfered_rectangle(sx, sy, SOAP_BAR_CHAMFER_M)
+    return _convex_prism_part("soap_bar", poly, sz, (0.88, 0.86, 0.80, 1.0), False, cup_radius_m)
+
+
 BUILTIN_PARTS: dict[str, Callable[[float], PartGeometry]] = {
     "bracket": bracket,
     "cuboid": cuboid,
     "cube": cube,
     "octagonal_prism": octagonal_prism,
     "hinge_plate": hinge_plate,
+    "shaver_handle": shaver_handle,
+    "tin_can": tin_can,
+    "soap_bar": soap_bar,
 }
+JAW_ONLY_PARTS: frozenset[str] = frozenset({"shaver_handle"})  # no face a 30 mm cup fits on
 
 
 def builtin_part_names() -> tuple[str, ...]:

@@ -1,0 +1,253 @@
+"""COCO-style box and mask AP of an instance-segmentation model on held-out bin captures (seed 003 Table 1).
+
+The paper reports COCO's AP@[.5:.95], AP50 and AP75 for boxes and masks; this
+computes the same numbers with pycocotools' ``COCOeval`` on captures from
+``binpick bins capture`` (or ``binpick bins import``), whose instance-id images
+give the ground truth: one instance per part id with at least ``min_pixels``
+visible pixels, its class from the label line's ``instance_class``.
+
+* :func:`instances_from_ids`: an instance-id image → :class:`InstanceTargets`
+  (the training targets too);
+* :func:`load_instance_captures`: a capture folder → images and targets at the
+  working resolution;
+* :func:`predict_instances`: a model and an RGB image → :class:`Instance` list;
+* :func:`coco_ap`: targets and predictions → the six AP numbers;
+* :func:`evaluate_mask_ap`: all of it for a model and a capture folder.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+import cv2
+import numpy as np
+
+from binpick.errors import DatasetError, ImageError
+
+if TYPE_CHECKING:
+    from torch import nn
+
+__all__ = ["AP_KEYS", "Instance", "InstanceTargets", "coco_ap", "evaluate_mask_ap", "instances_from_ids",
+           "load_instance_captures", "predict_instances"]
+
+AP_KEYS = ("bbox_ap", "bbox_ap50", "bbox_ap75", "segm_ap", "segm_ap50", "segm_ap75")
+MIN_PIXELS = 16  # visible pixels an instance needs to count (at the working resolution)
+
+
+@dataclass(frozen=True, eq=False)
+class InstanceTargets:
+    """The ground-truth instances of one image.
+
+    Attributes:
+        masks: ``(N, H, W)`` bool.
+        boxes: ``(N, 4)`` float32 ``x1, y1, x2, y2`` in pixel-edge coordinates (a mask covering
+            columns 3..5 has ``x1 = 3, x2 = 6``), as torchvision's detection models use them.
+        labels: ``(N,)`` int64 object classes, 1..K (0 is the background).
+    """
+
+    masks: np.ndarray
+    boxes: np.ndarray
+    labels: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.labels)
+
+
+class Instance(NamedTuple):
+    """One predicted instance: ``mask`` ``(H, W)`` bool, ``box`` ``(4,)`` float32 x1 y1 x2 y2, ``score``
+    in [0, 1] and ``class_id`` 1..K."""
+
+    mask: np.ndarray
+    box: np.ndarray
+    score: float
+    class_id: int
+
+
+def _boxes_of(masks: np.ndarray) -> np.ndarray:
+    boxes = np.zeros((len(masks), 4), np.float32)
+    for k, m in enumerate(masks):
+        ys, xs = np.nonzero(m)
+        boxes[k] = (xs.min(), ys.min(), xs.max() + 1, ys.max() + 1)
+    return boxes
+
+
+def instances_from_ids(ids: np.ndarray, instance_class: dict[int, int],
+                       min_pixels: int = MIN_PIXELS) -> InstanceTargets:
+    """Ground truth of an instance-id image: a mask, box and class per id with ``>= min_pixels`` pixels.
+
+    Args:
+        ids: ``(H, W)`` integer part ids, 0 = none.
+        instance_class: part id → object class (1..K); ids missing here are not instances.
+        min_pixels: fewer visible pixels than this (a sliver behind another part) are skipped.
+    """
+    if ids.ndim != 2 or not np.issubdtype(ids.dtype, np.integer):
+        raise ImageError(f"expected an (H, W) integer instance-id image, got {ids.dtype} {ids.shape}")
+    found, counts = np.unique(ids, return_counts=True)
+    keep = [int(i) for i, n in zip(found, counts) if i != 0 and n >= min_pixels and int(i) in instance_class]
+    masks = ids[None] == np.asarray(keep, ids.dtype).reshape(-1, 1, 1)
+    labels = np.asarray([instance_class[i] for i in keep], np.int64)
+    return InstanceTargets(masks, _boxes_of(masks), labels)
+
+
+def load_instance_captures(data_dir: Path, size: tuple[int, int], min_pixels: int = MIN_PIXELS,
+                           max_samples: int | None = None) -> tuple[np.ndarray, list[InstanceTargets], dict]:
+    """Images and ground truth of a bin-capture folder at ``size = (w, h)``.
+
+    Images are resized with INTER_AREA (as the predictor does), instance ids with nearest
+    neighbour; ``min_pixels`` applies at ``size``.
+
+    Returns:
+        ``(images (N, h, w, 3) uint8 RGB, targets, manifest)``.
+
+    Raises:
+        DatasetError: not a complete capture folder, or one without instance images.
+    """
+    from binpick.models.predictor import resize_mask
+    from binpick.training.data import load_images, read_index
+
+    index = read_index(data_dir, max_samples)
+    if "instances" not in index.labels[0] or "instance_class" not in index.labels[0]:
+        raise DatasetError(f"{data_dir} has no instance images: capture bins with `binpick bins capture`")
+    targets = []
+    for label in index.labels:
+        ids = cv2.imread(str(index.root / label["instances"]), cv2.IMREAD_UNCHANGED)
+        if ids is None:
+            raise DatasetError(f"cannot read {index.root / label['instances']}: capture the bins again")
+        classes = {int(k): int(v) for k, v in label["instance_class"].items()}
+        targets.append(instances_from_ids(resize_mask(ids, size), classes, min_pixels))
+    return load_images(index, size), targets, index.manifest
+
+
+def predict_instances(model: nn.Module, rgb: np.ndarray, score_threshold: float = 0.5,
+                      mask_threshold: float = 0.5) -> list[Instance]:
+    """The instances ``model`` (a torchvision-style detector, e.g. ``mask_rcnn``) finds in one image.
+
+    Args:
+        rgb: ``(H, W, 3)`` uint8; the model resizes it itself and returns masks at ``(H, W)``.
+        score_threshold: instances scoring below it are dropped (0 keeps all, for AP).
+        mask_threshold: a pixel belongs to the mask where its probability is above it.
+
+    Returns:
+        Instances by decreasing score. The model's train/eval mode is restored afterwards.
+    """
+    import torch
+
+    if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
+        raise ImageError(f"expected an (H, W, 3) uint8 RGB image, got {rgb.dtype} {rgb.shape}")
+    x = torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1).float().div_(255.0)
+    was_training = model.training
+    model.eval()
+    try:
+        with torch.inference_mode():
+            out = model([x])[0]
+    finally:
+        model.train(was_training)
+    keep = (out["scores"] >= score_threshold).nonzero().flatten()
+    masks = (out["masks"][keep, 0] > mask_threshold).numpy()
+    boxes, scores, labels = out["boxes"][keep].numpy(), out["scores"][keep].tolist(), out["labels"][keep].tolist()
+    return [Instance(masks[k], boxes[k].astype(np.float32), float(scores[k]), int(labels[k]))
+            for k in range(len(scores))]
+
+
+def _rle(masks: np.ndarray) -> list[dict[str, Any]]:
+    from pycocotools import mask as mask_util
+
+    if len(masks) == 0:
+        return []
+    return mask_util.encode(np.asfortranarray(np.moveaxis(masks, 0, -1).astype(np.uint8)))
+
+
+def _xywh(box: np.ndarray) -> list[float]:
+    x1, y1, x2, y2 = (float(v) for v in box)
+    return [x1, y1, x2 - x1, y2 - y1]
+
+
+def _ground_truth(targets: Sequence[InstanceTargets], n_classes: int):
+    from pycocotools.coco import COCO
+
+    images, annotations = [], []
+    for image_id, t in enumerate(targets, start=1):
+        h, w = t.masks.shape[1:]
+        images.append({"id": image_id, "height": int(h), "width": int(w)})
+        for box, label, rle, area in zip(t.boxes, t.labels, _rle(t.masks), t.masks.sum((1, 2))):
+            annotations.append({"id": len(annotations) + 1, "image_id": image_id, "category_id": int(label),
+                                "bbox": _xywh(box), "area": float(area), "iscrowd": 0, "segmentation": rle})
+    gt = COCO()
+    gt.dataset = {"images": images, "annotations": annotations,
+                  "categories": [{"id": k, "name": str(k)} for k in range(1, n_classes + 1)]}
+    with contextlib.redirect_stdout(io.StringIO()):  # pycocotools prints progress
+        gt.createIndex()
+    return gt
+
+
+def _detections(predictions: Sequence[Sequence[Instance]], iou_type: str) -> list[dict[str, Any]]:
+    dets = []
+    for image_id, instances in enumerate(predictions, start=1):
+        rles = _rle(np.stack([p.mask for p in instances])) if instances and iou_type == "segm" else []
+        for k, p in enumerate(instances):
+            d = {"image_id": image_id, "category_id": int(p.class_id), "score": float(p.score)}
+            # one geometry per evaluation: loadRes takes a det's area from its bbox when it has one
+            if iou_type == "segm":
+                d["segmentation"] = rles[k]
+            else:
+                d["bbox"] = _xywh(p.box)
+            dets.append(d)
+    return dets
+
+
+def _evaluate(gt, dets: list[dict[str, Any]], iou_type: str) -> tuple[float, float, float]:
+    from pycocotools.cocoeval import COCOeval
+
+    if not dets:
+        return 0.0, 0.0, 0.0
+    with contextlib.redirect_stdout(io.StringIO()):
+        e = COCOeval(gt, gt.loadRes(dets), iou_type)
+        e.evaluate()
+        e.accumulate()
+        e.summarize()
+    return tuple(float(s) if s >= 0 else float("nan") for s in e.stats[:3])  # -1: no ground truth
+
+
+def coco_ap(targets: Sequence[InstanceTargets], predictions: Sequence[Sequence[Instance]],
+            n_classes: int | None = None) -> dict[str, float]:
+    """COCO box and mask AP of ``predictions`` (per image, any order) against ``targets``.
+
+    Args:
+        n_classes: object classes K (ids 1..K); default: the largest id seen.
+
+    Returns:
+        ``bbox_ap`` (AP@[.5:.95]), ``bbox_ap50``, ``bbox_ap75``, ``segm_ap``, ``segm_ap50``,
+        ``segm_ap75``, in [0, 1]; 0 when nothing was predicted, NaN when there is no ground truth.
+    """
+    if len(targets) != len(predictions):
+        raise ValueError(f"{len(targets)} images of ground truth but predictions for {len(predictions)}")
+    if n_classes is None:
+        seen = [int(t.labels.max()) for t in targets if len(t)] + [p.class_id for ps in predictions for p in ps]
+        n_classes = max(seen, default=1)
+    gt = _ground_truth(targets, n_classes)
+    out = {}
+    for iou_type in ("bbox", "segm"):
+        ap, ap50, ap75 = _evaluate(gt, _detections(predictions, iou_type), iou_type)
+        out.update({f"{iou_type}_ap": ap, f"{iou_type}_ap50": ap50, f"{iou_type}_ap75": ap75})
+    return out
+
+
+def evaluate_mask_ap(model: nn.Module, data_dir: Path, size: tuple[int, int] | None = None,
+                     min_pixels: int = MIN_PIXELS, max_samples: int | None = None) -> dict[str, Any]:
+    """COCO AP of ``model`` on the capture folder ``data_dir``, at ``size = (w, h)``.
+
+    ``size`` defaults to the model's working size ``(max_size, min_size)`` (320×256 for the
+    default ``mask_rcnn``). Returns :func:`coco_ap`'s numbers plus ``n_images`` and ``n_instances``.
+    """
+    if size is None:
+        size = (int(model.config["max_size"]), int(model.config["min_size"]))
+    images, targets, manifest = load_instance_captures(data_dir, size, min_pixels, max_samples)
+    predictions = [predict_instances(model, im, score_threshold=0.0) for im in images]
+    n_classes = int(manifest.get("n_object_classes", 0)) or None
+    return {**coco_ap(targets, predictions, n_classes), "n_images": len(images),
+            "n_instances": int(sum(len(t) for t in targets))}
