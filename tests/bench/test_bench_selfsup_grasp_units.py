@@ -6,9 +6,9 @@ from binpick.bench.selfsup_grasp_tables import markdown_tables, write_bench_repo
 
 def _result() -> dict:
     rows = table_rows([(5.0, 10.0), (40.0, 5.0)], 30.0, 20.0)
-    return {"paper": PAPER, "table3": {m: rows for m in ("image", "box", "contour")},
+    return {"paper": PAPER, "table3": {str(k): {"sampling": m, **rows} for k, m in enumerate(("image", "box", "contour"), 1)},
             "table4": {50: {**rows, "seconds": 0.02}, 200: {**rows, "seconds": 0.09}},
-            "mask_ap": {"segm_ap": 0.7, "segm_ap50": 0.95, "bbox_ap": 0.8, "bbox_ap50": 0.97, "n_images": 3},
+            "ap": {"segm_ap": 0.7, "segm_ap50": 0.95, "bbox_ap": 0.8, "bbox_ap50": 0.97, "n_images": 3}, "mask_ap": 0.7,
             "attempts": {"attempts": 10, "n_samples": 8, "successes": 5, "skipped": {"unreachable": 2}},
             "picks": {"attempts": 4, "failure_reasons": {"no_grip": 1}}, "grasp_success": 0.75,
             "inference_s_200": 0.09, "table_targets": 2, "targets_without_known_grasp": 0}

@@ -10,7 +10,13 @@
   (:func:`pose_errors`); failures beyond the paper's 30 mm or 20°.
 * Table 4: method 3 with 50, 100, 200, 300, 500, 1000 patches: errors and the inference time.
 * Grasp success of the recipe over the picking episodes (cluttered bins, ≥ 100 attempts in the full run).
-* ``mask_ap``: COCO box and mask AP of the segmenter on held-out bin captures.
+* ``mask_ap``: COCO mask AP@[.5:.95] of the segmenter on held-out bin captures (``ap``: box and mask
+  AP, AP50, AP75).
+
+JSON fields the bars read: ``table3`` (method number "1" / "2" / "3" → ``position_success``,
+``attitude_success``, ``pose_success``, ``position_error_mm``, ``attitude_error_deg``, and ``sampling``:
+image / box / contour), ``table4`` (patches → ``position_error_mm``, ``attitude_error_deg``,
+``seconds``), ``grasp_success``, ``mask_ap``.
 
 Held-out bins use seeds of their own; nothing in them was seen in training.
 """
@@ -242,7 +248,8 @@ def evaluate_tables(cfg: SelfSupGraspBenchConfig, models, say: Say) -> dict[str,
                 t4[n].append(_errors_or_fail(point, theta, known, cfg))
                 t4_s[n].append(s)
         say(f"  tables 3–4: scene {k + 1}/{cfg.test_scenes}, {targets} parts scored")
-    table3 = {m: table_rows(e, cfg.position_fail_mm, cfg.attitude_fail_deg) for m, e in t3.items()}
+    table3 = {str(METHOD_NUMBER[m]): {"sampling": m, **table_rows(e, cfg.position_fail_mm, cfg.attitude_fail_deg)}
+              for m, e in t3.items()}
     table4 = {n: {**table_rows(t4[n], cfg.position_fail_mm, cfg.attitude_fail_deg),
                   "seconds": float(np.median(t4_s[n])) if t4_s[n] else None} for n in cfg.table4_patches}
     return {"table3": table3, "table4": table4, "table_targets": targets, "targets_without_known_grasp": skipped}
@@ -292,7 +299,8 @@ def run_selfsup_grasp_bench(cfg: SelfSupGraspBenchConfig, say: Say = lambda _m: 
     say(f"capturing {cfg.ap_bins} held-out bins for the mask AP")
     ap_dir = capture_bins(work / f"ap-{cfg.ap_bins}-seed{cfg.seed}", cell_cfg,
                           dataclasses.replace(cfg.recipe.onboarding.bins, n_images=cfg.ap_bins, seed=100 + cfg.seed), say)
-    res["mask_ap"] = evaluate_mask_ap(load_model(models.segmenter), ap_dir)
+    res["ap"] = evaluate_mask_ap(load_model(models.segmenter), ap_dir)
+    res["mask_ap"] = res["ap"]["segm_ap"]  # COCO mask AP@[.5:.95]; box AP and AP50/75 in "ap"
     stage(res)
     say(f"tables 3–4 on {cfg.test_scenes} held-out bins")
     res.update(evaluate_tables(cfg, models, say))

@@ -20,7 +20,8 @@ def _table3(res: dict) -> list[str]:
     out = ["## Table 3: pose errors by sampling method (200 patches): ours / paper", "",
            "| method | position success | position error (mm) | attitude success | attitude error (deg) | "
            "pose success |", "|---|---|---|---|---|---|"]
-    for m, r in res["table3"].items():
+    for r in res["table3"].values():
+        m = r["sampling"]
         p = paper[m]
         out.append(f"| {_NAMES[m]} ({r.get('n', 0)} parts) | {fmt_pct(r.get('position_success'), 1)} / "
                    f"{fmt_pct(p['position_success'], 1)} | {_pm(r.get('position_error_mm'), r.get('position_error_sd_mm'))}"
@@ -46,7 +47,7 @@ def _table4(res: dict) -> list[str]:
 
 
 def markdown_tables(res: dict) -> str:
-    ap, picks, att = res["mask_ap"], res["picks"], res["attempts"]
+    ap, picks, att = res["ap"], res["picks"], res["attempts"]
     out = _table3(res) + _table4(res)
     out += ["", "## Segmentation and picking", "", "| measure | ours | paper |", "|---|---|---|",
             f"| mask AP [.5:.95] / AP50 ({ap.get('n_images')} held-out bins) | {fmt_num(ap.get('segm_ap'), '{:.3f}')} / "
@@ -70,7 +71,7 @@ def write_bench_report(res: dict, out_dir: Path) -> tuple[Path, Path]:
     """``selfsup_grasp.md`` and ``selfsup_grasp.html`` (tables + plots) under ``out_dir``."""
     md_path, html_path = out_dir / "selfsup_grasp.md", out_dir / "selfsup_grasp.html"
     t3, t4 = res["table3"], res["table4"]
-    plots = [bars_svg({_NAMES[m]: r.get("pose_success") for m, r in t3.items()}, "pose success by method"),
+    plots = [bars_svg({_NAMES[r["sampling"]]: r.get("pose_success") for r in t3.values()}, "pose success by method"),
              bars_svg({str(n): r.get("position_error_mm") for n, r in t4.items()}, "position error (mm) vs patches",
                       scale=40.0),
              bars_svg({str(n): r.get("seconds") for n, r in t4.items()}, "inference seconds vs patches", scale=2.0),
