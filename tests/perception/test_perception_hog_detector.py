@@ -17,8 +17,8 @@ from binpick.perception.hog_detector import (
     load_detector,
     non_max_suppression,
     save_detector,
-    train_detector,
 )
+from binpick.perception.hog_training import train_detector
 
 BOX_PER_SIDE = 1.6  # a part of side a is framed by a box of side 1.6 a
 
@@ -89,7 +89,7 @@ def test_detects_held_out_parts(trained):
 
 
 def test_positive_variants_are_quarter_turns_and_mirrors():
-    from binpick.perception.hog_detector import _positive_variants
+    from binpick.perception.hog_training import _positive_variants
 
     p = np.arange(12, dtype=np.uint8).reshape(3, 4)
     out = _positive_variants([p], HogConfig())
@@ -100,7 +100,8 @@ def test_positive_variants_are_quarter_turns_and_mirrors():
 
 
 def test_scene_hard_negatives_keep_away_from_every_part():
-    from binpick.perception.hog_detector import _hard_negatives, _levels
+    from binpick.perception.hog_detector import pyramid_levels
+    from binpick.perception.hog_training import _hard_negatives
 
     cfg = HogConfig(min_window_px=64, max_window_px=96, pyramid_scale=1.5, hard_negative_score=-1.0,
                     max_hard_negatives_per_round=10_000)
@@ -112,7 +113,7 @@ def test_scene_hard_negatives_keep_away_from_every_part():
     n_free = len(_hard_negatives([(img, None)], zero, 0.0, seen_free, cfg))  # every window scores 0 > -1
     n_scene = len(_hard_negatives([(img, part)], zero, 0.0, seen_scene, cfg))
     assert 0 < n_scene < n_free
-    scales = [(sx, sy) for sx, sy, _ in _levels(img, cfg)]
+    scales = [(sx, sy) for sx, sy, _ in pyramid_levels(img, cfg)]
     for _, lv, wy, wx in seen_scene:
         sx, sy = scales[lv]
         box = np.array([wx * cfg.win_stride_px * sx, wy * cfg.win_stride_px * sy, 64 * sx, 64 * sy])

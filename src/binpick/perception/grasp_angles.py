@@ -150,13 +150,12 @@ class GraspChoice:
 def ranked_grasps(scores: ArrayLike, points_px: ArrayLike, k: int) -> list[GraspChoice]:
     """The ``k`` best (patch, attitude) pairs by score, best first (ties in :func:`best_grasp`'s order);
     the first is :func:`best_grasp`'s. A planner walks down the list when the best is out of reach."""
-    best = best_grasp(scores, points_px)  # checks the shapes
+    best_grasp(scores, points_px)  # checks the shapes and values
     s = np.asarray(scores, dtype=np.float64)
     p = np.asarray(points_px, dtype=np.float64)
     order = np.argsort(-s.reshape(-1), kind="stable")[:max(int(k), 1)]
     out = [GraspChoice(int(i), int(b), float(s[i, b]), (float(p[i, 0]), float(p[i, 1])), float(b * ANGLE_STEP_RAD))
            for i, b in (np.unravel_index(int(f), s.shape) for f in order)]
-    assert out[0] == best
     return out
 
 

@@ -23,7 +23,6 @@ from binpick.errors import ConfigError, ImageError
 from binpick.perception.grasp_angles import (
     N_ANGLE_BINS,
     GraspChoice,
-    best_grasp,
     ranked_grasps,
 )
 from binpick.perception.grasp_patches import (
@@ -115,27 +114,15 @@ def choose_grasp(image: np.ndarray, region: ArrayLike | None, method: SamplingMe
         The :class:`~binpick.perception.grasp_angles.GraspChoice` (``uv_px``, ``theta_rad``, ``angle_bin``,
         ``score`` = the success probability, ``index`` = the patch's sample number).
     """
-    img = np.asarray(image)
-    if img.ndim != 3 or img.shape[2] != 3 or img.dtype != np.uint8:
-        raise ImageError(f"image must be (H, W, 3) uint8 RGB, got {img.shape} {img.dtype}")
-    if method is None:
-        method = infer_sampling_method(region)
-    box = region if method == "box" else None
-    mask = region if method == "contour" else None
-    if patch_px is None:
-        shape = predictor.input_shape
-        if shape is None:
-            raise ConfigError("the model folder does not say its input size: pass patch_px")
-        patch_px = int(shape[1])
-    points = sample_grasp_points(method, n_patches, rng, img.shape, box=box, mask=mask, margin_px=margin_px)
-    scores = score_patches(predictor, crop_patches(img, points, int(patch_px)), batch_size)
-    return best_grasp(scores, points)
+    return rank_grasps(image, region, method, n_patches, rng, predictor, 1, patch_px, margin_px, batch_size)[0]
 
 
 def rank_grasps(image: np.ndarray, region: ArrayLike | None, method: SamplingMethod | None, n_patches: int,
-                rng: np.random.Generator, predictor: Predictor, k: int, patch_px: int | None = None) -> list[GraspChoice]:
-    """:func:`choose_grasp`'s ``k`` best (position, attitude) pairs, best first (the same draws: the first
-    is its choice)."""
+                rng: np.random.Generator, predictor: Predictor, k: int, patch_px: int | None = None,
+                margin_px: int = 0, batch_size: int = 256) -> list[GraspChoice]:
+    """The ``k`` best (position, attitude) pairs over ``n_patches`` sampled patches, best first (arguments
+    as :func:`choose_grasp`'s, whose choice is the first); a planner walks down the list when the best is
+    out of reach."""
     img = np.asarray(image)
     if img.ndim != 3 or img.shape[2] != 3 or img.dtype != np.uint8:
         raise ImageError(f"image must be (H, W, 3) uint8 RGB, got {img.shape} {img.dtype}")
@@ -146,5 +133,6 @@ def rank_grasps(image: np.ndarray, region: ArrayLike | None, method: SamplingMet
             raise ConfigError("the model folder does not say its input size: pass patch_px")
         patch_px = int(predictor.input_shape[1])
     points = sample_grasp_points(method, n_patches, rng, img.shape, box=region if method == "box" else None,
-                                 mask=region if method == "contour" else None)
-    return ranked_grasps(score_patches(predictor, crop_patches(img, points, int(patch_px))), points, k)
+                                 mask=region if method == "contour" else None, margin_px=margin_px)
+    scores = score_patches(predictor, crop_patches(img, points, int(patch_px)), batch_size)
+    return ranked_grasps(scores, points, k)

@@ -213,8 +213,8 @@ def _detector(models: PoseHierarchyModels, cell_cfg: SimCellConfig, part: str, c
         detect,
         evaluate_detections,
         save_detector,
-        train_detector,
     )
+    from binpick.perception.hog_training import train_detector
     from binpick.synth.scan_captures import (
         capture_detector_samples,
         load_detector_samples,

@@ -397,7 +397,7 @@ class DetectorSamples:
 
     @property
     def scenes(self) -> list[tuple[np.ndarray, np.ndarray]]:
-        """``(frame, part_boxes)`` pairs: :func:`~binpick.perception.hog_detector.train_detector`'s ``scenes``."""
+        """``(frame, part_boxes)`` pairs: :func:`~binpick.perception.hog_training.train_detector`'s ``scenes``."""
         return list(zip(self.frames, self.part_boxes))
 
 
@@ -409,7 +409,7 @@ def load_detector_samples(folder: Path, scenes: slice | None = None) -> Detector
         scenes: which scenes (e.g. ``slice(0, 24)`` to train, ``slice(24, None)`` to test); None = all.
 
     Returns:
-        The samples: the inputs of :func:`binpick.perception.hog_detector.train_detector` and
+        The samples: the inputs of :func:`binpick.perception.hog_training.train_detector` and
         ``evaluate_detections``. Captures from before ``part_boxes_px`` was stored give the truth
         boxes as part boxes.
     """
