@@ -31,8 +31,10 @@ def test_viewpoints_keep_the_part_at_the_same_distance(cond):
 def test_markdown_tables_put_the_paper_beside_ours():
     res = {
         "table1": {v: {c: 0.5 for c in ("low", "strong", "mixed", "mixed+cntm")} for v in "ABCD"},
-        "position_error_mm": {"D": {"x": 3.0, "y": 2.0, "n": 10}},
+        "position_error_mm": {"D": {"x": 3.0, "y": 2.0, "n": 10, "by_condition": {"low": {"x": 1.0, "y": 1.5}}}},
+        "cfn_position_error_mm": {"D": {"x": 30.0, "y": 20.0, "n": 10}},
         "f1": {"standard": 0.9, "_images": {"standard": 4}},
+        "f1_network": {"standard": 0.85},
         "picks": {"attempts": 10, "success_rate": 0.9, "iterations_mean": 2.0, "iterations_max": 4,
                   "first_level_s": 1.0, "s_per_pick": 5.0, "sim_s_per_pick": 9.0},
     }
@@ -40,4 +42,6 @@ def test_markdown_tables_put_the_paper_beside_ours():
 
     md = markdown_tables(res | {"paper": PAPER})
     assert "| low | 50 % / 0 % | 50 % / 0 % | 50 % / 100 % | 50 % / 100 % |" in md
-    assert "| D | 3.0 | 2.0 | 10 | x 1.9, y 1.5 |" in md
+    assert "| D | 3.0 | 2.0 | 30.0 | 20.0 | 10 | x 1.9, y 1.5 |" in md
+    assert "| D | 1.0 / 1.5 | – | – | – |" in md
+    assert "| standard | 0.900 | 0.850 | 4 |" in md

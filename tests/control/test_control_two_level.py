@@ -14,6 +14,8 @@ from binpick.geometry.camera import project_points
 from binpick.geometry.transforms import invert_T, transform_points
 from binpick.synth.grid import pixels_to_mn
 
+CUBOID_TOP_Z_M = 0.045  # the bin floor (1 cm) plus the cuboid's 35 mm, lying flat
+
 
 class _TruthSegmenter:
     """The part mask of the camera whose frame was last captured with exactly this image."""
@@ -57,7 +59,7 @@ def test_part_not_in_view_retracts_and_restarts_the_first_level(cell):
         calls.append(rgb)
         return right if len(calls) > 5 else wrong
 
-    ctl = TwoLevelController(cell, locate, _TruthSegmenter(cell), TwoLevelConfig(),
+    ctl = TwoLevelController(cell, locate, _TruthSegmenter(cell), TwoLevelConfig(plane_z_m=CUBOID_TOP_Z_M),
                              overhead_background=np.zeros((480, 640, 3), np.uint8))
     result = ctl.cycle()
     assert result.relocations == 1
@@ -71,7 +73,7 @@ def test_part_not_in_view_retracts_and_restarts_the_first_level(cell):
 def test_nothing_found_anywhere_gives_up_after_the_relocation_limit():
     cell = SimCell(SimCellConfig(parts=("cuboid",), n_parts=0, seed=0))
     empty = _mn_of(cell, np.array([0.45, 0.0, 0.02]))
-    cfg = TwoLevelConfig(max_relocations=1)
+    cfg = TwoLevelConfig(max_relocations=1, plane_z_m=CUBOID_TOP_Z_M)
     result = TwoLevelController(cell, lambda rgb: empty, _TruthSegmenter(cell), cfg).cycle()
     assert not result.attempted and not result.success
     assert result.relocations == 2 and result.reason.startswith("not_in_view")

@@ -19,8 +19,8 @@ from binpick.models.registry import model_names
 
 # Small but valid constructor kwargs and input shape (C, H, W) for each registered model.
 CASES = {
-    "locator": ({"input_size": 64}, (3, 64, 64)),
-    "segmenter": ({"n_classes": 3, "base_filters": 4, "depth": 3}, (3, 16, 24)),
+    "locator": ({"input_size": 64, "exposure_norm": True}, (3, 64, 64)),
+    "segmenter": ({"n_classes": 3, "base_filters": 4, "depth": 3, "exposure_norm": True}, (3, 16, 24)),
     "unet": ({"n_classes": 5, "base_filters": 4, "depth": 3, "batch_norm": True}, (3, 16, 24)),
     "normal": ({"input_size": 16, "filters": [4, 4, 8]}, (3, 16, 16)),
     "position": ({"input_size": 16, "filters": [4, 4, 8], "out_offset": [40.0, 0.5, 0.5],

@@ -44,13 +44,3 @@ def test_suppressed_discs_show_the_background():
     assert out[5, 5].tolist() == [200, 200, 200]
     r_px = 0.03 * INTR.fx / 0.97
     assert (out[..., 0] == 0).sum() == pytest.approx(np.pi * r_px**2, rel=0.1)
-
-
-def test_auto_exposure_brightens_dark_images_only():
-    from binpick.perception.networks import auto_exposure
-
-    dark = np.full((4, 4, 3), 20, np.uint8)
-    assert auto_exposure(dark, 60.0).mean() == pytest.approx(60.0, abs=1)
-    assert auto_exposure(dark, 200.0).mean() == pytest.approx(80.0, abs=1)  # at most 4× gain
-    bright = np.full((4, 4, 3), 100, np.uint8)
-    assert auto_exposure(bright, 60.0) is bright

@@ -19,6 +19,8 @@ from binpick.training import (
 )
 from binpick.training import trainer as trainer_mod
 from binpick.training.data import read_index, split_indices
+from binpick.recipes.two_level import operating_threshold
+from binpick.training.tasks import FOREGROUND_THRESHOLDS
 from binpick.training.toy import write_toy_dataset
 
 FAST = {"batch_size": 8, "lr": 1e-2, "threads": 1, "val_fraction": 0.25}
@@ -56,8 +58,10 @@ def test_segmenter_run(tmp_path):
     data = write_toy_dataset(tmp_path / "seg", n=16, size=(48, 32))
     cfg = TrainConfig(**{**FAST, "epochs": 2, "input_size": (24, 16)})
     m = train_model("segmenter", data, tmp_path / "model", cfg, progress=False)
-    assert 0 <= m["best"]["val_foreground_iou"] <= 1 and 0 <= m["best"]["val_mean_iou"] <= 1
+    assert 0 <= m["best"]["val_foreground_iou"] <= 1 and 0 <= m["best"]["val_foreground_f1"] <= 1
+    assert m["best"]["val_threshold"] in FOREGROUND_THRESHOLDS  # the operating cut, chosen on validation
     assert 0.5 <= m["extras"]["alpha"] <= 1  # eq (18)
+    assert operating_threshold(tmp_path / "model") == m["best"]["val_threshold"]
     probs = Predictor.load(tmp_path / "model")(np.zeros((1, 3, 16, 24), np.float32))
     assert probs.shape == (1, 2, 16, 24)
 

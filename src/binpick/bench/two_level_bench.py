@@ -4,9 +4,12 @@
   mixed and mixed + contamination light: the share of first-level fixes after
   which the part lies wholly inside both wrist cameras' views. Every variant is
   tested on the same scenes.
-* Fig 9: mean absolute x and y error of the first level (same trials).
-* Fig 11: pixel F1 (eq 25–27) of the segmenter on wrist_left images taken from
-  the standard pose perturbed in yaw, pitch, roll and distance.
+* Fig 9: mean absolute x and y error of the first level (same trials): of its
+  output (the CFN refined on the overhead crop), and of the CFN alone (the paper's).
+* Fig 11: pixel F1 (eq 25–27) on wrist_left images taken from the standard pose
+  perturbed in yaw, pitch, roll and distance: of the part silhouette the second
+  level takes (``f1``) and of the network's whole output (``f1_network``, where
+  false silhouettes elsewhere in the view count too).
 * §4.3: picks in random light with interferents: success, servo iterations,
   first-level time, time per pick.
 """
@@ -23,7 +26,9 @@ import numpy as np
 from binpick.bench.recipe_picks import bench_picks
 from binpick.cell.sim.cell import SimCell
 from binpick.cell.sim.config import SimCellConfig
-from binpick.geometry.transforms import R_TOOL_DOWN, make_T, rotation_about_axis
+from binpick.geometry.camera import project_points
+from binpick.geometry.transforms import R_TOOL_DOWN, invert_T, make_T, rotation_about_axis, transform_points
+from binpick.perception.blobs import find_blobs, nearest_blob
 from binpick.recipes.onboarding import ModelSet, OnboardingConfig, onboard
 from binpick.recipes.two_level import TwoLevelRecipeConfig, build_controller, part_centres
 
@@ -62,8 +67,8 @@ class TwoLevelBenchConfig:
     variants: tuple[str, ...] = ("A", "B", "C", "D")
     table1_trials: int = 25  # scenes per condition (every variant sees the same ones)
     f1_images: int = 15  # per Fig-11 condition: 13 × 15 = 195 images, as the paper
-    pick_episodes: int = 12
-    pick_parts: int = 9  # parts per bin: 12 × 9 = 108 attempts at least
+    pick_episodes: int = 16
+    pick_parts: int = 9  # parts per bin: 16 × 9 = 144 parts, for ≥ 100 attempts though some stay in the bins
     seed: int = 1000  # scenes are seeded from here; the models from the onboarding seed
     other_variant_epochs: int | None = None  # locator epochs for the variants other than the recipe's (quick)
     onboarding: OnboardingConfig = field(default_factory=OnboardingConfig)
@@ -87,13 +92,14 @@ def run_two_level_bench(cfg: TwoLevelBenchConfig, say: Say = lambda _m: None) ->
     base_cell = SimCellConfig(parts=(cfg.part,), n_parts=1, seed=cfg.seed)
     models = {v: onboard(base_cell, _onboarding_for(cfg, v), say, locator_variant=v) for v in cfg.variants}
     say("table 1 and fig 9: first-level trials")
-    table1, errors = _table1(cfg, base_cell, models, say)
+    table1, errors, cfn_errors = _table1(cfg, base_cell, models, say)
     say("fig 11: second-level F1")
-    f1 = _f1(cfg, base_cell, models[cfg.onboarding.variant])
+    f1, f1_network = _f1(cfg, base_cell, models[cfg.onboarding.variant])
     say("§4.3: picking")
     picks = _picks(cfg, models[cfg.onboarding.variant], say)
     return {
-        "table1": table1, "position_error_mm": errors, "f1": f1, "picks": picks, "paper": PAPER,
+        "table1": table1, "position_error_mm": errors, "cfn_position_error_mm": cfn_errors, "f1": f1,
+        "f1_network": f1_network, "picks": picks, "paper": PAPER,
         "config": dataclasses.asdict(cfg), "seconds": time.perf_counter() - t0,
         "models": {v: str(m.locator) for v, m in models.items()},
     }
@@ -109,7 +115,7 @@ def _onboarding_for(cfg: TwoLevelBenchConfig, variant: str) -> OnboardingConfig:
 
 def _table1(cfg: TwoLevelBenchConfig, base: SimCellConfig, models: dict[str, ModelSet], say: Say):
     hits = {v: {c: [] for c in CONDITIONS} for v in cfg.variants}
-    errs = {v: [] for v in cfg.variants}
+    errs = {v: {c: [] for c in CONDITIONS} for v in cfg.variants}  # (first level, CFN alone) |dx|, |dy| in mm
     for c_i, (cond, (light, cntm)) in enumerate(CONDITIONS.items()):
         cell = SimCell(dataclasses.replace(base, light=light, contamination=cntm, seed=cfg.seed + 100 * c_i))
         controllers = {v: build_controller(cell, m, cfg.recipe) for v, m in models.items()}
@@ -125,12 +131,26 @@ def _table1(cfg: TwoLevelBenchConfig, base: SimCellConfig, models: dict[str, Mod
                     and _in_both_wrist_views(cell)
                 hits[v][cond].append(bool(ok))
                 if fix is not None:
-                    errs[v].append(np.abs(fix.point_base_m[:2] - centre) * 1000)
+                    cfn = fix.cfn_point_base_m if fix.cfn_point_base_m is not None else fix.point_base_m
+                    errs[v][cond].append(np.r_[np.abs(fix.point_base_m[:2] - centre),
+                                               np.abs(cfn[:2] - centre)] * 1000)
         say(f"  {cond}: " + ", ".join(f"{v} {np.mean(hits[v][cond]):.0%}" for v in cfg.variants))
     table1 = {v: {c: float(np.mean(h)) for c, h in hits[v].items()} for v in cfg.variants}
-    errors = {v: {"x": float(np.mean([e[0] for e in es])), "y": float(np.mean([e[1] for e in es])),
-                  "n": len(es)} for v, es in errs.items() if es}
-    return table1, errors
+    return table1, _error_table(errs, 0), _error_table(errs, 2)
+
+
+def _error_table(errs: dict[str, dict[str, list[np.ndarray]]], col: int) -> dict:
+    """Per variant: mean |dx|, |dy| (mm) over every condition's trials, and per condition."""
+    out = {}
+    for v, by_cond in errs.items():
+        every = [e for es in by_cond.values() for e in es]
+        if not every:
+            continue
+        out[v] = {"x": float(np.mean([e[col] for e in every])), "y": float(np.mean([e[col + 1] for e in every])),
+                  "n": len(every), "by_condition": {
+                      c: {"x": float(np.mean([e[col] for e in es])), "y": float(np.mean([e[col + 1] for e in es]))}
+                      for c, es in by_cond.items() if es}}
+    return out
 
 
 def _place_randomly(cell: SimCell, rng: np.random.Generator, margin_m: float = 0.06) -> None:
@@ -150,30 +170,41 @@ def _in_both_wrist_views(cell: SimCell) -> bool:
     return True
 
 
-def _f1(cfg: TwoLevelBenchConfig, base: SimCellConfig, models: ModelSet) -> dict:
+def _f1(cfg: TwoLevelBenchConfig, base: SimCellConfig, models: ModelSet) -> tuple[dict, dict]:
+    """Per Fig-11 condition: F1 of the silhouette the second level takes (the one nearest the tool axis,
+    :func:`binpick.perception.stereo_part.locate_in_pair`'s choice) and F1 of the network's whole output."""
     cell = SimCell(dataclasses.replace(base, light="mixed", seed=cfg.seed + 7000))
     ctl = build_controller(cell, models, cfg.recipe)
+    stereo = ctl.cfg.stereo
     h = cfg.recipe.controller.standard_height_m
-    scores: dict[str, list[float]] = {c: [] for c in F1_CONDITIONS}
+    scores: dict[str, list[tuple[float, float]]] = {c: [] for c in F1_CONDITIONS}
     rng = np.random.default_rng([cfg.seed, 7000])
     for i in range(cfg.f1_images):
         if i:
             cell.reset(cfg.seed + 7000 + i)
         _place_randomly(cell, rng, margin_m=0.12)
         centre = next(iter(part_centres(cell).values()))
-        top_z = cell.part_surface_points(1)[:, 2].max()
+        top = np.r_[centre, cell.part_surface_points(1)[:, 2].max()]
         for cond, (axis, deg, dz) in F1_CONDITIONS.items():
-            T = _viewpoint(np.r_[centre, top_z], h + dz, axis, np.radians(deg))
+            T = _viewpoint(top, h + dz, axis, np.radians(deg))
             T_ok = cell.reachable_tool_pose(T, yaw_search=False)
             if T_ok is None:
                 continue
             cell.move_tool(T_ok, 0.8)
             frame = cell.capture("wrist_left")
             truth = cell.render_truth("wrist_left")["instances"] > 0
-            scores[cond].append(pixel_f1(ctl.segment(frame.rgb) > 0.5, truth))
+            prob = ctl.segment(frame.rgb)
+            expected = project_points(transform_points(invert_T(frame.T_base_camera), top[None]), frame.intrinsics)[0]
+            blob = nearest_blob(find_blobs(prob, stereo.threshold, stereo.min_area_px), expected)
+            taken = blob.mask if blob is not None else np.zeros_like(truth)
+            scores[cond].append((pixel_f1(taken, truth), pixel_f1(prob > 0.5, truth)))
         cell.home()
-    return {c: (float(np.mean(s)) if s else None) for c, s in scores.items()} | {
-        "_images": {c: len(s) for c, s in scores.items()}}
+
+    def table(k: int) -> dict:
+        return {c: (float(np.mean([s[k] for s in v])) if v else None) for c, v in scores.items()} | {
+            "_images": {c: len(v) for c, v in scores.items()}}
+
+    return table(0), table(1)
 
 
 def _viewpoint(point: np.ndarray, height_m: float, axis: str, angle_rad: float) -> np.ndarray:
@@ -194,5 +225,6 @@ def _picks(cfg: TwoLevelBenchConfig, models: ModelSet, say: Say) -> dict:
     return {"attempts": s["attempts"], "picked": s["picked"], "success_rate": s["success_rate"],
             "iterations_mean": s["iterations_mean"], "iterations_max": s["iterations_max"],
             "first_level_s": s["first_level_s_mean"], "first_level_error_mm": s["first_level_error_mm_mean"],
+            "cfn_error_mm": s["cfn_error_mm_mean"],
             "s_per_pick": s["wall_s_per_pick"], "sim_s_per_pick": s["sim_s_per_pick"],
             "remaining": s["remaining"], "failure_reasons": s["failure_reasons"], "lights": s["lights"]}

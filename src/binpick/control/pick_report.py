@@ -21,6 +21,7 @@ class AttemptRecord:
     iterations: int | None = None  # second-level servo iterations (two-level)
     relocations: int | None = None  # first-level restarts because the wrist pair saw no part (two-level)
     first_level_error_mm: float | None = None  # first-level fix to the nearest part centre, xy (two-level)
+    cfn_error_mm: float | None = None  # the CFN's own answer to the nearest part centre (before the fine step)
     first_level_s: float | None = None  # wall time of the first level, motionless check included
     class_correct: bool | None = None  # the recognised class is the part's (unet-watershed)
     pick_point_error_mm: float | None = None  # pick point vs the same rule on the true mask and depth

@@ -39,6 +39,7 @@ class PickPlan:
     T_above: np.ndarray  # over the stand-off at transit height, tool pointing straight down
     T_pre: np.ndarray  # stand-off pose, tool +z along −normal
     T_grasp: np.ndarray  # lip on (slightly past) the surface
+    T_end: np.ndarray  # where the guarded descent gives up: T_grasp plus the over-travel that stays in the workspace
 
 
 @dataclass(frozen=True)
@@ -71,8 +72,18 @@ def plan_suction_pick(cell: Cell, point_m: np.ndarray, normal: np.ndarray, cfg: 
         if cell.workspace.violation(route) is None and all(
             cell.reachable_tool_pose(T, yaw_search=False) is not None for T in (T_above, T_lift)
         ):
-            return PickPlan(T_above, T_pre, T_grasp)
+            return PickPlan(T_above, T_pre, T_grasp, _descent_end(cell, T_grasp, cfg.overtravel_m))
     return None
+
+
+def _descent_end(cell: Cell, T_grasp: np.ndarray, overtravel_m: float) -> np.ndarray:
+    """``T_grasp`` past the surface by ``overtravel_m``, shortened until the path stays in the workspace (a part
+    tilted towards a wall leaves no room beyond it; the move would be refused there)."""
+    for fraction in (1.0, 0.5, 0.25):
+        T_end = _past(T_grasp, fraction * overtravel_m)
+        if cell.workspace.violation(_tcp_segment(T_grasp, T_end)) is None:
+            return T_end
+    return T_grasp
 
 
 def _tcp_segment(T0: np.ndarray, T1: np.ndarray) -> np.ndarray:
@@ -105,7 +116,7 @@ def execute_suction_pick(cell: Cell, plan: PickPlan, cfg: SuctionPickConfig) -> 
         # Vacuum on before contact and stop the descent at the seal, as industrial
         # pickers do: pressing on past it tips parts that rest on a neighbour.
         cell.set_suction(True)
-        if not cell.move_tool_until_sealed(_past(plan.T_grasp, cfg.overtravel_m), cfg.descend_speed_m_s):
+        if not cell.move_tool_until_sealed(plan.T_end, cfg.descend_speed_m_s):
             cell.wait(cfg.seal_wait_s)
         if not cell.vacuum_sealed():
             cell.set_suction(False)

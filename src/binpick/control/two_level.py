@@ -1,6 +1,8 @@
 """Seed 000's two-level controller (§3, §4.3): coarse overhead fix, fine stereo servo, suction pick.
 
-One cycle: wait until the overhead fix is motionless (< 12 mm over 1 s) → move
+One cycle: locate a part on the overhead image (the CFN, refined by the wrist
+segmenter on a crop around its answer: :mod:`binpick.perception.overhead_refine`),
+wait until that fix is motionless (< 12 mm over 1 s) → move
 the tool to the standard height above it → servo on the wrist-pair estimate
 until the part's centre is under the middle of the two lenses (or the
 iteration limit) → descend along the estimated surface normal with the
@@ -18,26 +20,33 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from binpick.cell.interface import Cell
+from binpick.cell.interface import Cell, Frame
 from binpick.control.suction_pick import (SuctionPickConfig, execute_suction_pick, lift_to_transit,
                                           plan_suction_pick)
-from binpick.errors import CellError
+from binpick.errors import CellError, ConfigError
 from binpick.geometry.transforms import R_TOOL_DOWN, make_T
 from binpick.perception.motionless import is_motionless
 from binpick.perception.networks import Locate, Segment
-from binpick.perception.overhead_locate import OverheadFix, Suppressed, locate_on_plane
+from binpick.perception.overhead_locate import OverheadFix, Suppressed, locate_on_plane, suppress_regions
+from binpick.perception.overhead_refine import RefineConfig, refine_on_overhead
+from binpick.perception.part_look import LookConfig, PartLook
 from binpick.perception.stereo_part import StereoConfig, StereoEstimate, locate_in_pair
 
 log = logging.getLogger(__name__)
 
-__all__ = ["TwoLevelConfig", "CycleResult", "TwoLevelController"]
+__all__ = ["TwoLevelConfig", "CycleResult", "TwoLevelController", "run_cycles", "tilt_deg"]
 
 
 @dataclass(frozen=True)
 class TwoLevelConfig:
     """Settings of the two-level controller (lengths in metres, times in seconds)."""
 
-    plane_z_m: float = 0.03  # the first level's working plane (the bin floor plus a part's half height)
+    # The first level's working plane: the top of a part lying flat (the bin floor plus the part's height, from
+    # the photo session: the silhouettes seen from above are mostly that face). None: from the photos.
+    plane_z_m: float | None = None
+    # A stereo estimate lower than this is a stain or a flat interferent on the floor, not the part (which
+    # stands at least half its flat height above it). None: from the photos, like ``plane_z_m``.
+    min_part_z_m: float | None = None
     standard_height_m: float = 0.30  # tool above the part for the wrist view (seed 000 §4.3.1)
     still_window_s: float = 1.0  # §3: motionless = moved < still_tol_m over still_window_s
     still_tol_m: float = 0.012
@@ -45,12 +54,18 @@ class TwoLevelConfig:
     still_timeout_s: float = 5.0
     servo_tol_m: float = 0.003  # lateral error under which the part counts as centred
     max_iterations: int = 8  # servo iterations per attempt (seed 000: mean 3.5, max 8)
-    max_relocations: int = 4  # first-level restarts per cycle when the pair sees no part
+    max_relocations: int = 4  # first-level restarts per cycle when the pair sees no part (or only tilted ones)
+    # A part whose stereo normal is steeper than this is left for a later cycle (its spot masked like a failed
+    # one): the suction lip seals only within about 6° of the face, and in the cell tilted approaches along the
+    # estimated normal sealed 0 of 7 times (every pick at an estimated tilt under 5° sealed but 6 of 94).
+    max_tilt_deg: float = 6.0
     repeat_radius_m: float = 0.03  # a fix this close to one already tried counts as the same spot
     suppress_radius_m: float = 0.035
     suppress_cycles: int = 4  # how long a failed spot stays masked
     move_speed_m_s: float = 0.6
     settle_s: float = 0.15  # wait after each servo move before the next capture
+    refine: RefineConfig = field(default_factory=RefineConfig)
+    look: LookConfig = field(default_factory=LookConfig)  # how closely a silhouette must match the part photos
     stereo: StereoConfig = field(default_factory=StereoConfig)
     pick: SuctionPickConfig = field(default_factory=lambda: SuctionPickConfig(overtravel_m=0.03))
 
@@ -74,9 +89,16 @@ class TwoLevelController:
     """Picks one part per :meth:`cycle` through a cell and the two networks."""
 
     def __init__(self, cell: Cell, locate: Locate, segment: Segment, cfg: TwoLevelConfig,
-                 overhead_background: np.ndarray | None = None) -> None:
+                 overhead_background: np.ndarray | None = None, part_look: PartLook | None = None) -> None:
+        """``part_look``: the part's size and colour from its photos; without it the first level is the CFN
+        alone (the fine step needs it to tell the part from other objects)."""
+        if cfg.plane_z_m is None:
+            raise ConfigError("the two-level controller needs its working plane: set TwoLevelConfig.plane_z_m "
+                              "(--set controller.plane_z_m=<metres>), or build it with "
+                              "binpick.recipes.two_level.build_controller, which reads it from the photos")
         self.cell, self.locate, self.segment, self.cfg = cell, locate, segment, cfg
         self.background = overhead_background
+        self.part_look = part_look
         self._suppressed: list[tuple[Suppressed, int]] = []  # (disc, cycles left)
 
     # ------------------------------------------------------------------ cycle
@@ -102,12 +124,15 @@ class TwoLevelController:
                 fix = dataclasses.replace(fix, point_base_m=np.r_[xy, self.cfg.plane_z_m], source="scan")
             tried.append(fix.point_base_m[:2])
             est, iterations, errors = self.second_level(fix)
-            if est is not None:
+            if est is not None and self._pickable(est):
                 return self._pick(fix, est, iterations, relocations, t_first, errors)
-            relocations += 1  # the part is not in the wrist view: retract, mask the spot, restart
-            self._suppress(fix.point_base_m)
+            # No part in the wrist view (or it leans too steeply, or lies flat on the floor like a stain):
+            # retract, mask the spot, restart.
+            relocations += 1
+            self._suppress(fix.point_base_m if est is None else est.point_base_m)
             self._retract()
-        return CycleResult(False, False, "not_in_view: the wrist pair saw no part at the first level's fixes",
+        return CycleResult(False, False,
+                           "not_in_view: the wrist pair saw no flat-enough part at the first level's fixes",
                            0, relocations, fix, None, t_first, ())
 
     def scan_points(self) -> list[np.ndarray]:
@@ -126,15 +151,32 @@ class TwoLevelController:
         fix = None
         t_end = self.cell.time_s() + cfg.still_timeout_s
         while self.cell.time_s() <= t_end:
-            fix = locate_on_plane(self.cell.capture("overhead"), self.locate, cfg.plane_z_m,
-                                  [s for s, _ in self._suppressed], self.background)
+            fix = self.locate_once(self.cell.capture("overhead"))
             if fix is not None:
-                fix = self._inside_bin(fix)
                 track.append((fix.stamp_s, fix.point_base_m[:2]))
                 if is_motionless(track, cfg.still_window_s, cfg.still_tol_m):
                     return fix
             self.cell.wait(cfg.still_period_s)
         return None
+
+    def locate_once(self, frame: Frame) -> OverheadFix | None:
+        """The first level on one overhead capture: the CFN's fix, refined, inside the bin."""
+        suppressed = [s for s, _ in self._suppressed]
+        if suppressed and self.background is not None:
+            frame = dataclasses.replace(frame, rgb=suppress_regions(frame, suppressed, self.background))
+        fix = locate_on_plane(frame, self.locate, self.cfg.plane_z_m)
+        if fix is None:
+            return None
+        fix = self._inside_bin(fix)
+        box = self._bin_box()
+        if self.cfg.refine.enabled and self.part_look is not None and box is not None:
+            found = refine_on_overhead(frame, fix.point_base_m, self.segment, self.cfg.plane_z_m,
+                                       np.asarray(box.lo[:2]), np.asarray(box.hi[:2]), self.part_look, self.cfg.refine,
+                                       self.cfg.look)
+            if found is not None:
+                fix = dataclasses.replace(fix, point_base_m=found.point_base_m, pixel=found.pixel, source="cfn+refine",
+                                          cfn_point_base_m=fix.point_base_m)
+        return fix
 
     def second_level(self, fix: OverheadFix) -> tuple[StereoEstimate | None, int, tuple[float, ...]]:
         """Servo over the part until centred; (estimate, iterations, lateral errors)."""
@@ -156,6 +198,11 @@ class TwoLevelController:
         return est, cfg.max_iterations, tuple(errors)
 
     # --------------------------------------------------------------- helpers
+    def _pickable(self, est: StereoEstimate) -> bool:
+        """Flat enough for the cup, and standing above the floor as a part does."""
+        low = self.cfg.min_part_z_m is not None and est.point_base_m[2] < self.cfg.min_part_z_m
+        return not low and tilt_deg(est) <= self.cfg.max_tilt_deg
+
     def _bin_box(self):
         """The bin's interior (the workspace zone named ``bin``), or None if the cell has none."""
         return next((box for name, box in self.cell.workspace.low_zones if name == "bin"), None)
@@ -173,7 +220,7 @@ class TwoLevelController:
         left, right = self.cell.capture("wrist_left"), self.cell.capture("wrist_right")
         axis_point = self.cell.tool_pose()[:3, 3] - np.array([0.0, 0.0, self.cfg.standard_height_m])
         return locate_in_pair(left, right, self.segment(left.rgb), self.segment(right.rgb), axis_point,
-                              self.cfg.stereo)
+                              self.cfg.stereo, self.part_look, self.cfg.look, [d for d, _ in self._suppressed])
 
     def move_above(self, point: np.ndarray) -> bool:
         """Tool straight down at the standard height over ``point``; False when unreachable."""
@@ -213,6 +260,11 @@ class TwoLevelController:
             lift_to_transit(self.cell, self.cfg.pick)
         except CellError:
             self.cell.home()
+
+
+def tilt_deg(est: StereoEstimate) -> float:
+    """The estimated surface normal's angle from vertical, degrees."""
+    return float(np.degrees(np.arccos(np.clip(est.normal_base[2], -1.0, 1.0))))
 
 
 def run_cycles(controller: TwoLevelController, bin_empty: Callable[[], bool], max_attempts: int = 200,

@@ -5,6 +5,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from binpick.models.exposure import normalize_exposure
+
 __all__ = ["CFNLocator", "cfn_param_count"]
 
 
@@ -29,6 +31,8 @@ class CFNLocator(nn.Module):
             multiple of 64 so the three 4×4 pools divide it exactly. The linear
             layer's size follows: ``32 · (input_size / 64)²`` inputs.
         in_channels: 3 for RGB.
+        exposure_norm: scale each image to a fixed mean level first
+            (:func:`binpick.models.exposure.normalize_exposure`; beyond the paper, off by default).
 
     Shapes: input ``(B, in_channels, S, S)`` float32 in [0, 1]; output ``(B, 2)``
     float32 in [0, 1], columns ``(m, n)`` = (x / width, y / height).
@@ -36,11 +40,12 @@ class CFNLocator(nn.Module):
 
     OUTPUT = "unit_point"  # sigmoid output (m, n); the predictor returns it as is
 
-    def __init__(self, input_size: int = 256, in_channels: int = 3) -> None:
+    def __init__(self, input_size: int = 256, in_channels: int = 3, exposure_norm: bool = False) -> None:
         super().__init__()
         if input_size < 64 or input_size % 64:
             raise ValueError(f"CFN input_size must be a multiple of 64 (three 4x4 pools), got {input_size}")
-        self.config = {"input_size": int(input_size), "in_channels": int(in_channels)}
+        self.config = {"input_size": int(input_size), "in_channels": int(in_channels),
+                       "exposure_norm": bool(exposure_norm)}
         layers: list[nn.Module] = []
         c_in = in_channels
         for c_out in (8, 16, 32):
@@ -59,6 +64,8 @@ class CFNLocator(nn.Module):
         return (self.config["in_channels"], s, s)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if self.config["exposure_norm"]:
+            x = normalize_exposure(x)
         return torch.sigmoid(self.head(torch.flatten(self.features(x), 1)))
 
 

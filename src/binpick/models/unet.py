@@ -5,6 +5,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from binpick.models.exposure import normalize_exposure
+
 __all__ = ["UNetBase", "UNetSegmenter"]
 
 
@@ -57,6 +59,8 @@ class UNetSegmenter(UNetBase):
         n_classes: output classes including background (class 0).
         base_filters: channels of the first level (paper: 8).
         depth: encoder levels (paper: 4).
+        exposure_norm: scale each image to a fixed mean level first
+            (:func:`binpick.models.exposure.normalize_exposure`; beyond the paper, off by default).
 
     Shapes: input ``(B, in_channels, H, W)`` float32 in [0, 1] with H and W
     multiples of ``2**(depth-1)``; output ``(B, n_classes, H, W)`` logits.
@@ -64,13 +68,14 @@ class UNetSegmenter(UNetBase):
 
     OUTPUT = "logits"  # the predictor applies softmax over dim 1
 
-    def __init__(self, in_channels: int = 3, n_classes: int = 2, base_filters: int = 8, depth: int = 4) -> None:
+    def __init__(self, in_channels: int = 3, n_classes: int = 2, base_filters: int = 8, depth: int = 4,
+                 exposure_norm: bool = False) -> None:
         super().__init__()
         if depth < 1 or n_classes < 2 or base_filters < 1:
             raise ValueError(f"need depth >= 1, n_classes >= 2, base_filters >= 1; got {depth}, {n_classes}, "
                              f"{base_filters}")
         self.config = {"in_channels": int(in_channels), "n_classes": int(n_classes),
-                       "base_filters": int(base_filters), "depth": int(depth)}
+                       "base_filters": int(base_filters), "depth": int(depth), "exposure_norm": bool(exposure_norm)}
         widths = [base_filters * 2**k for k in range(depth)]
         self.down = nn.ModuleList(_conv(c_in, c_out) for c_in, c_out in zip([in_channels, *widths[:-1]], widths))
         self.pool = nn.MaxPool2d(2, 2)
@@ -79,6 +84,9 @@ class UNetSegmenter(UNetBase):
         self.up_conv = nn.ModuleList(_conv(widths[k + 1], widths[k]) for k in range(depth - 1))
         self.merge = nn.ModuleList(_conv(2 * widths[k], widths[k]) for k in range(depth - 1))
         self.head = nn.Conv2d(widths[0], n_classes, 1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return super().forward(normalize_exposure(x) if self.config["exposure_norm"] else x)
 
     def _decode(self, k: int, x: torch.Tensor, skip: torch.Tensor) -> torch.Tensor:
         return self.merge[k](torch.cat([self.up_conv[k](self.up(x)), skip], dim=1))

@@ -12,7 +12,7 @@ from typing import Protocol
 import cv2
 import numpy as np
 
-__all__ = ["cfn_locator", "unet_segmenter", "unet_classes", "auto_exposure", "mn_to_pixel", "Locate", "Segment",
+__all__ = ["cfn_locator", "unet_segmenter", "unet_classes", "mn_to_pixel", "Locate", "Segment",
            "Classify"]
 
 Locate = Callable[[np.ndarray], tuple[float, float]]  # (H, W, 3) uint8 RGB → (m, n) ∈ [0, 1]²
@@ -35,35 +35,20 @@ def cfn_locator(model: _Model) -> Locate:
     return locate
 
 
-def auto_exposure(rgb: np.ndarray, target_mean: float, max_gain: float = 4.0) -> np.ndarray:
-    """``rgb`` scaled so that its mean level reaches ``target_mean`` (never darkened, gain ≤ ``max_gain``).
-
-    What a camera's auto-exposure does: the networks were trained on photos under the session's
-    lights, and a much darker scene (weak light) would otherwise hide the parts from them.
-    """
-    mean = float(rgb.mean())
-    gain = min(max(target_mean / max(mean, 1.0), 1.0), max_gain)
-    if gain <= 1.05:
-        return rgb
-    return np.clip(rgb.astype(np.float32) * gain, 0, 255).astype(np.uint8)
-
-
-def unet_segmenter(model: _Model, alpha: float | None = None, target_mean: float | None = None) -> Segment:
+def unet_segmenter(model: _Model, threshold: float | None = None) -> Segment:
     """Seed 000 §3.3: softmax over classes; the part probability is 1 − P(background), at full size.
 
-    ``alpha`` is the object weight of the balanced loss (eq 18) the model was trained with. That
-    loss weights object pixels α and background 1 − α, so the raw output over-states the part; it
-    is mapped back to an unweighted probability, ``(p/α) / (p/α + (1 − p)/(1 − α))``.
-    ``target_mean`` applies :func:`auto_exposure` first.
+    ``threshold`` is the model's operating cut on that raw output (chosen on its validation split,
+    :func:`binpick.training.tasks.foreground_metrics`; for an older model the balanced loss's α, the cut
+    that undoes the loss's weighting). The output is shifted in odds so that the cut lands on 0.5,
+    ``(p/t) / (p/t + (1 − p)/(1 − t))``, and every consumer can threshold at 0.5.
     """
 
     def segment(rgb: np.ndarray) -> np.ndarray:
-        if target_mean is not None:
-            rgb = auto_exposure(rgb, target_mean)
         probs = np.asarray(model(model.prepare(rgb)), np.float32)[0]
         p = 1.0 - probs[0]
-        if alpha is not None and 0.0 < alpha < 1.0:
-            p = (p / alpha) / (p / alpha + (1.0 - p) / (1.0 - alpha))
+        if threshold is not None and 0.0 < threshold < 1.0:
+            p = (p / threshold) / (p / threshold + (1.0 - p) / (1.0 - threshold))
         return cv2.resize(p, (rgb.shape[1], rgb.shape[0]), interpolation=cv2.INTER_LINEAR)
 
     return segment

@@ -35,17 +35,16 @@ class OverheadFix:
     mn: tuple[float, float]
     pixel: np.ndarray  # (2,) raw overhead pixel
     stamp_s: float
-    source: str = "cfn"  # "cfn", or "scan" when the controller looked elsewhere
+    source: str = "cfn"  # "cfn"; "cfn+refine" after the fine step; "scan" when the controller looked elsewhere
+    cfn_point_base_m: np.ndarray | None = None  # (3,) the CFN's own answer when the fine step moved the fix
 
 
-def locate_on_plane(frame: Frame, locate: Locate, plane_z_m: float,
-                    suppressed: Sequence[Suppressed] = (), background: np.ndarray | None = None) -> OverheadFix | None:
+def locate_on_plane(frame: Frame, locate: Locate, plane_z_m: float) -> OverheadFix | None:
     """Run the locator on ``frame`` and intersect the answer's ray with the plane ``z = plane_z_m``.
 
     Returns None when the ray misses the plane (a broken calibration).
     """
-    rgb = suppress_regions(frame, suppressed, background) if suppressed and background is not None else frame.rgb
-    mn = locate(rgb)
+    mn = locate(frame.rgb)
     uv = mn_to_pixel(mn, frame.intrinsics.width, frame.intrinsics.height)
     P = pixel_to_plane(uv, frame.intrinsics, frame.T_base_camera, np.array([0.0, 0.0, plane_z_m]),
                        np.array([0.0, 0.0, 1.0]))

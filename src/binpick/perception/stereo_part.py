@@ -15,6 +15,7 @@ several millimetres off.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -23,6 +24,8 @@ from binpick.cell.interface import Frame
 from binpick.geometry.camera import pixels_to_rays, project_points, undistort_pixels
 from binpick.geometry.transforms import invert_T, transform_points
 from binpick.perception.blobs import Blob, find_blobs, nearest_blob
+from binpick.perception.overhead_locate import Suppressed
+from binpick.perception.part_look import LookConfig, PartLook, looks_like_part
 from binpick.perception.stereo_equations import is_parallel_pair, point_general, point_parallel
 from binpick.perception.stereo_surface import (PlaneFit, disparity, fit_plane, points_left, rectified_mask,
                                                rectify)
@@ -35,6 +38,7 @@ class StereoConfig:
     threshold: float = 0.5  # segmentation probability cut
     min_area_px: int = 150
     max_area_ratio: float = 2.5  # a right silhouette must be within this factor of the left one's area
+    depth_tol_m: float = 0.15  # a pairing whose depth is further than this from the expected one is wrong
     surface: bool = True  # fit a plane to the dense disparity (height + normal)
     top_band_m: float = 0.012  # the top face: points within this of the highest point of the silhouette
     patch_radius_m: float = 0.02  # the local surface under the cup: dense points this close to the centre ray
@@ -68,13 +72,20 @@ class StereoEstimate:
 
 
 def locate_in_pair(left: Frame, right: Frame, prob_left: np.ndarray, prob_right: np.ndarray,
-                   axis_point_base_m: np.ndarray, cfg: StereoConfig = StereoConfig()) -> StereoEstimate | None:
+                   axis_point_base_m: np.ndarray, cfg: StereoConfig = StereoConfig(),
+                   look: PartLook | None = None, look_cfg: LookConfig = LookConfig(),
+                   avoid: Sequence[Suppressed] = ()) -> StereoEstimate | None:
     """The part nearest to ``axis_point_base_m`` (a point on the tool axis at the expected depth).
 
     Args:
         left, right: the two frames (their intrinsics and poses are the calibration).
         prob_left, prob_right: ``(H, W)`` part probabilities of each image.
         axis_point_base_m: ``(3,)`` base-frame point where the part is expected.
+        look: the part's size and colour from its photos; when given, left silhouettes that do not match
+            (at the expected depth) are passed over: interferents and stains the segmenter marks.
+        look_cfg: the tolerances of that check.
+        avoid: discs (base frame) where a pick has just failed: silhouettes whose centre ray meets the
+            expected depth inside one are passed over, so the servo moves on to another part.
 
     Returns:
         The estimate, or None when no matching silhouette pair is found.
@@ -83,6 +94,12 @@ def locate_in_pair(left: Frame, right: Frame, prob_left: np.ndarray, prob_right:
     T_right_left = invert_T(right.T_base_camera) @ left.T_base_camera
     expected_left = transform_points(T_left_base, axis_point_base_m[None])[0]
     blobs_l = find_blobs(prob_left, cfg.threshold, cfg.min_area_px)
+    if look is not None:
+        m2_per_px2 = (expected_left[2] / left.intrinsics.fx) * (expected_left[2] / left.intrinsics.fy)
+        blobs_l = [b for b in blobs_l if looks_like_part(left.rgb[b.mask], b.area_px * m2_per_px2, look, look_cfg)]
+    if avoid:
+        blobs_l = [b for b in blobs_l
+                   if not _in_any(_depth_along_ray(b.centroid_px, left, expected_left[2]), left, avoid)]
     blob_l = nearest_blob(blobs_l, project_points(expected_left[None], left.intrinsics)[0])
     if blob_l is None:
         return None
@@ -90,7 +107,8 @@ def locate_in_pair(left: Frame, right: Frame, prob_left: np.ndarray, prob_right:
     blobs_r = [b for b in find_blobs(prob_right, cfg.threshold, cfg.min_area_px)
                if 1 / cfg.max_area_ratio <= b.area_px / blob_l.area_px <= cfg.max_area_ratio]
     guess_right = project_points(transform_points(T_right_left, depth_guess[None]), right.intrinsics)[0]
-    paired = _partner(blob_l, blobs_r, guess_right, left, right, T_right_left)
+    depth_range = (expected_left[2] - cfg.depth_tol_m, expected_left[2] + cfg.depth_tol_m)
+    paired = _partner(blob_l, blobs_r, guess_right, left, right, T_right_left, depth_range)
     if paired is None:
         return None
     blob_r, P_left, equation = paired
@@ -104,7 +122,7 @@ def locate_in_pair(left: Frame, right: Frame, prob_left: np.ndarray, prob_right:
             # The surface where the cup lands, not the silhouette's highest face: a hat lying
             # open side up is picked from its inner plate, below the rim.
             plane = _local_patch(P_dense, c_l, left, cfg) or top
-            P_left = _on_plane(c_l, left, plane, fallback=P_left)
+            P_left = _on_plane_pair(c_l, blob_r.centroid_px, left, right, T_right_left, plane, P_left)
     R_base_left = left.T_base_camera[:3, :3]
     normal = R_base_left @ plane.normal if plane is not None else np.array([0.0, 0.0, 1.0])
     if normal[2] < np.cos(np.radians(cfg.max_tilt_deg)):
@@ -122,12 +140,18 @@ def locate_in_pair(left: Frame, right: Frame, prob_left: np.ndarray, prob_right:
     )
 
 
+def _in_any(P_left: np.ndarray, left: Frame, discs: Sequence[Suppressed]) -> bool:
+    """Whether the left-camera point ``P_left`` lies (in base xy) inside one of ``discs``."""
+    xy = transform_points(left.T_base_camera, P_left[None])[0, :2]
+    return any(np.linalg.norm(xy - np.asarray(d.center_base_m)[:2]) < d.radius_m for d in discs)
+
+
 def _partner(blob_l: Blob, blobs_r: list[Blob], guess_px: np.ndarray, left: Frame, right: Frame,
              T_right_left: np.ndarray, depth_range_m: tuple[float, float] = (0.05, 2.0),
              ) -> tuple[Blob, np.ndarray, str] | None:
     """The right silhouette nearest to where the left one is expected whose pairing gives a depth in
-    range (a wrong pairing can put the point behind the cameras), with that left-frame point and the
-    equation used."""
+    range (a wrong pairing can put the point behind the cameras, or under the bin), with that left-frame
+    point and the equation used."""
     for b in sorted(blobs_r, key=lambda b: float(np.linalg.norm(b.centroid_px - guess_px))):
         try:
             P, equation = _triangulate(blob_l.centroid_px, b.centroid_px, left, right, T_right_left)
@@ -198,6 +222,24 @@ def _on_plane(uv: np.ndarray, frame: Frame, plane: PlaneFit, fallback: np.ndarra
         return fallback
     t = float(plane.normal @ plane.point) / den
     return ray * t if t > 0 else fallback
+
+
+def _on_plane_pair(c_l: np.ndarray, c_r: np.ndarray, left: Frame, right: Frame, T_right_left: np.ndarray,
+                   plane: PlaneFit, fallback: np.ndarray) -> np.ndarray:
+    """The mean of where the left and the right centroid rays meet the plane (left frame).
+
+    Each camera sees the part's side faces on its own side, which pulls its silhouette's centroid off the
+    top face that way; the two pulls are opposite, so their mean is the face's centre (a part standing
+    60 mm tall was picked 10 mm off its 40 mm face by the left ray alone).
+    """
+    P_l = _on_plane(c_l, left, plane, fallback)
+    T_left_right = invert_T(T_right_left)
+    o, d = T_left_right[:3, 3], T_left_right[:3, :3] @ pixels_to_rays(c_r[None], right.intrinsics)[0]
+    den = float(plane.normal @ d)
+    if abs(den) < 1e-9:
+        return P_l
+    t = float(plane.normal @ (plane.point - o)) / den
+    return (P_l + o + t * d) / 2 if t > 0 else P_l
 
 
 def _yaw_base(blob: Blob, R_base_left: np.ndarray) -> float | None:

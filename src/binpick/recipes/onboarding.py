@@ -98,10 +98,16 @@ def _digest(record: dict) -> str:
     return hashlib.sha256(json.dumps(record, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
+# Bumped when the photo session writes something new a recipe reads (2: manifest.json's part_height_m), so a
+# cached session from before is shot again instead of failing.
+PHOTO_FORMAT = 2
+
+
 def photos_key(cell_cfg: SimCellConfig, cfg: OnboardingConfig) -> str:
     """Hex digest of what the photos and calibrations depend on."""
     cell = cell_cfg.to_dict()
-    return _digest({"version": __version__, "parts": [part_identity(p) for p in cell_cfg.parts],
+    return _digest({"version": __version__, "photo_format": PHOTO_FORMAT,
+                    "parts": [part_identity(p) for p in cell_cfg.parts],
                     "cameras": cell["cameras"], "bin": cell["bin"], "tool": cell_cfg.tool.identity(),
                     "photos": [cfg.lights, cfg.backgrounds, cfg.board_views, cfg.part_poses, cfg.wrist_positions,
                                cfg.seed]})

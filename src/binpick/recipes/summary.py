@@ -22,6 +22,7 @@ def recipe_summary(result: dict) -> dict:
         "iterations_mean": stat("iterations", np.mean),
         "iterations_max": stat("iterations", np.max),
         "first_level_error_mm_mean": stat("first_level_error_mm", np.mean),
+        "cfn_error_mm_mean": stat("cfn_error_mm", np.mean),
         "first_level_s_mean": stat("first_level_s", np.mean),
         "s_per_pick": result["summary"]["wall_s_per_pick"],
         "class_accuracy": stat("class_correct", np.mean),

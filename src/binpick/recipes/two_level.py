@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from collections.abc import Callable
@@ -11,16 +12,21 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from binpick.calibration.storage import load_intrinsics
 from binpick.cell.interface import Cell
 from binpick.cell.truth import GroundTruthSource
+from binpick.errors import ConfigError
 from binpick.control.pick_report import AttemptRecord, PickRunReport
-from binpick.control.two_level import CycleResult, TwoLevelConfig, TwoLevelController, run_cycles
+from binpick.control.two_level import CycleResult, TwoLevelConfig, TwoLevelController, run_cycles, tilt_deg
 from binpick.models.predictor import Predictor
 from binpick.perception.networks import cfn_locator, unet_segmenter
 from binpick.recipes.onboarding import ModelSet, OnboardingConfig
 from binpick.recipes.run_report import bin_empty, finish_report
+from binpick.perception.part_look import PartLook, chromaticity
+from binpick.synth.photo_folder import load_photo_folder, part_pixels, part_silhouette_areas_m2
 
-__all__ = ["TwoLevelRecipeConfig", "build_controller", "run_two_level", "part_centres", "nearest_part"]
+__all__ = ["TwoLevelRecipeConfig", "build_controller", "operating_threshold", "part_look", "part_height",
+           "working_plane_z", "run_two_level", "part_centres", "nearest_part"]
 
 
 @dataclass(frozen=True)
@@ -28,9 +34,6 @@ class TwoLevelRecipeConfig:
     controller: TwoLevelConfig = field(default_factory=TwoLevelConfig)
     onboarding: OnboardingConfig = field(default_factory=OnboardingConfig)
     threads: int = 1  # inference threads per network
-    # Brighten dark wrist images to the strong-light photos' level before segmenting. Off: measured in
-    # weak light it did not make the parts segmentable (the bin stays dark beside the lit floor).
-    auto_exposure: bool = False
     max_attempts: int = 200
     max_idle_cycles: int = 4  # stop after this many cycles in a row without a pick
 
@@ -38,20 +41,56 @@ class TwoLevelRecipeConfig:
 def build_controller(cell: Cell, models: ModelSet, cfg: TwoLevelRecipeConfig) -> TwoLevelController:
     """The controller on ONNX Runtime sessions of the two trained networks."""
     locate = cfn_locator(Predictor.load(models.locator, threads=cfg.threads))
-    wrist_bg = cv2.imread(str(models.photos / "backgrounds" / "wrist_left" / "strong.png"), cv2.IMREAD_COLOR)
-    exposure = float(wrist_bg.mean()) if wrist_bg is not None and cfg.auto_exposure else None
-    segment = unet_segmenter(Predictor.load(models.segmenter, threads=cfg.threads), _loss_alpha(models.segmenter),
-                             exposure)
+    segment = unet_segmenter(Predictor.load(models.segmenter, threads=cfg.threads), operating_threshold(models.segmenter))
     bg = cv2.imread(str(models.overhead_background), cv2.IMREAD_COLOR)
-    return TwoLevelController(cell, locate, segment, cfg.controller, None if bg is None else bg[..., ::-1].copy())
+    ctl_cfg = cfg.controller
+    if ctl_cfg.plane_z_m is None or ctl_cfg.min_part_z_m is None:
+        floor_z, height = part_height(models.photos)
+        ctl_cfg = dataclasses.replace(
+            ctl_cfg, plane_z_m=floor_z + height if ctl_cfg.plane_z_m is None else ctl_cfg.plane_z_m,
+            min_part_z_m=floor_z + height / 2 if ctl_cfg.min_part_z_m is None else ctl_cfg.min_part_z_m)
+    return TwoLevelController(cell, locate, segment, ctl_cfg, None if bg is None else bg[..., ::-1].copy(),
+                              part_look(models))
 
 
-def _loss_alpha(model_dir: Path) -> float | None:
-    """The balanced loss's α the segmenter was trained with (``train_config.json``), if recorded."""
+def working_plane_z(photos: Path) -> float:
+    """The first level's plane: the bin floor plus the tallest part's height lying flat (``manifest.json``)."""
+    floor_z, height = part_height(photos)
+    return floor_z + height
+
+
+def part_height(photos: Path) -> tuple[float, float]:
+    """``(bin floor z, tallest part's height lying flat)`` in metres, from the photo session's ``manifest.json``."""
+    manifest = photos / "manifest.json"
     try:
-        return float(json.loads((model_dir / "train_config.json").read_text())["extras"]["alpha"])
+        m = json.loads(manifest.read_text())
+        return float(m["bin_floor_z_m"]), max(float(h) for h in m["part_height_m"].values())
     except (OSError, KeyError, TypeError, ValueError):
-        return None
+        raise ConfigError(f"{manifest} gives no bin_floor_z_m and part_height_m (the part's height above the "
+                          "floor, lying flat, metres): add them, or set the plane with "
+                          "--set controller.plane_z_m=<metres above the robot base>") from None
+
+
+def part_look(models: ModelSet) -> PartLook:
+    """The part's silhouette areas (m², the wrist photos the segmenter was trained from) and colour (the
+    overhead photos): what the first level's fine step accepts as the part."""
+    wrist = load_photo_folder(models.photos, 2, load_intrinsics(models.wrist_calibration))
+    overhead = load_photo_folder(models.photos, 1, load_intrinsics(models.overhead_calibration))
+    return PartLook(part_silhouette_areas_m2(wrist), chromaticity(part_pixels(overhead)))
+
+
+def operating_threshold(model_dir: Path) -> float | None:
+    """The segmenter's cut on its raw output: chosen on validation (``metrics.json``), else the balanced
+    loss's α it was trained with (``train_config.json``), else None."""
+    for name, keys in (("metrics.json", ("best", "val_threshold")), ("train_config.json", ("extras", "alpha"))):
+        try:
+            value = json.loads((model_dir / name).read_text())
+            for k in keys:
+                value = value[k]
+            return float(value)
+        except (OSError, KeyError, TypeError, ValueError):
+            continue
+    return None
 
 
 def run_two_level(cell: Cell, truth: GroundTruthSource, models: ModelSet, cfg: TwoLevelRecipeConfig,
@@ -76,15 +115,18 @@ def run_two_level(cell: Cell, truth: GroundTruthSource, models: ModelSet, cfg: T
 
 def _record(n: int, r: CycleResult, names: dict[int, str], clock: dict, cell: Cell) -> AttemptRecord:
     centres = clock["centres"]
-    _, err_mm = nearest_part(centres, r.first_level.point_base_m if r.first_level else None)
+    fix = r.first_level
+    _, err_mm = nearest_part(centres, fix.point_base_m if fix else None)
+    cfn = fix.cfn_point_base_m if fix is not None and fix.cfn_point_base_m is not None else None
+    _, cfn_mm = nearest_part(centres, cfn if cfn is not None else (fix.point_base_m if fix else None))
     picked_id, _ = nearest_part(centres, r.estimate.point_base_m if r.estimate is not None else None)
-    tilt = float(np.degrees(np.arccos(np.clip(r.estimate.normal_base[2], -1, 1)))) if r.estimate else 0.0
+    tilt = tilt_deg(r.estimate) if r.estimate is not None else 0.0
     return AttemptRecord(
         attempt=n, part_id=picked_id, part_name=names.get(picked_id, "?") if picked_id else "?",
         success=r.success, reason=r.reason, tilt_deg=tilt,
         sim_s=cell.time_s() - clock["sim"], wall_s=time.perf_counter() - clock["wall"],
         iterations=r.iterations, relocations=r.relocations,
-        first_level_error_mm=err_mm, first_level_s=r.first_level_s)
+        first_level_error_mm=err_mm, cfn_error_mm=cfn_mm, first_level_s=r.first_level_s)
 
 
 def part_centres(truth: GroundTruthSource) -> dict[int, np.ndarray]:

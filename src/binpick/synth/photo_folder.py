@@ -129,6 +129,32 @@ def load_photo_folder(photos: Path, level: int, calibration: CameraIntrinsics | 
                        tuple(interferents), None if v is None else v.name, tuple(warnings))
 
 
+def _rgba(spec: PartSpec) -> np.ndarray:
+    if isinstance(spec.image, np.ndarray):
+        return spec.image
+    bgra = cv2.imread(str(spec.image), cv2.IMREAD_UNCHANGED)
+    return bgra[..., [2, 1, 0, 3]]
+
+
+def part_silhouette_areas_m2(inputs: SynthInputs) -> tuple[float, ...]:
+    """Area of every part cut-out's silhouette (alpha > 0), square metres, in the order of ``inputs.parts``.
+
+    What a part looks like in size from above, whatever face it lies on: the first level's fine step
+    accepts only silhouettes of about these areas.
+    """
+    areas = []
+    for spec in inputs.parts:
+        rgba = _rgba(spec)
+        h, w = rgba.shape[:2]
+        areas.append(float((rgba[..., 3] > 0).sum()) * (spec.size_m[0] / w) * (spec.size_m[1] / h))
+    return tuple(areas)
+
+
+def part_pixels(inputs: SynthInputs) -> np.ndarray:
+    """``(N, 3)`` uint8 RGB of every part cut-out's silhouette (alpha > 0), all poses together."""
+    return np.concatenate([(rgba := _rgba(spec))[rgba[..., 3] > 0][:, :3] for spec in inputs.parts])
+
+
 def _pick_shot(folder: Path, camera: str, prefer: tuple[str, ...]) -> Path | None:
     """The photo of ``camera`` in ``folder`` under the first preferred light, else strong, else the first."""
     shots = sorted(folder.glob(f"{camera}_*.png"))

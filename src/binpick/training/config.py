@@ -36,6 +36,12 @@ class TrainConfig:
         channel_shuffle: share of training images whose colour channels are shuffled (kinds with
             colour augmentation).
         contrast: range of the random contrast factor (kinds with colour augmentation).
+        exposure_share: share of training images re-exposed (kinds with exposure augmentation:
+            ``locator``, ``segmenter``): scaled so that their mean level is drawn from
+            ``exposure_mean``, then quantised to 8 bits, as a camera sees a darker or brighter scene.
+        exposure_mean: range of the re-exposed images' mean level in [0, 1].
+        exposure_norm: the network scales each image to a fixed mean level first (``locator``,
+            ``segmenter``: a constructor kwarg, saved in ``model.json``).
         class_weights: per-class cross-entropy weights of class-map kinds (``unet``): ``"none"``,
             ``"inverse_sqrt"`` (∝ 1/√pixel share) or ``"inverse"`` (∝ 1/share), see
             :func:`binpick.training.tasks.class_weights`; for ``grasp`` the same rules weigh successful
@@ -57,6 +63,9 @@ class TrainConfig:
     augment: bool = True
     channel_shuffle: float = 0.5
     contrast: tuple[float, float] = (0.6, 1.4)
+    exposure_share: float = 0.0
+    exposure_mean: tuple[float, float] = (0.03, 0.3)
+    exposure_norm: bool = False
     class_weights: Literal["none", "inverse_sqrt", "inverse"] = "none"
     seed: int = 0
     threads: int = 2
@@ -89,6 +98,11 @@ class TrainConfig:
         if len(self.contrast) != 2 or not 0.0 < float(self.contrast[0]) <= float(self.contrast[1]):
             raise ConfigError(f"contrast must be (low, high) with 0 < low <= high, got {self.contrast!r}")
         object.__setattr__(self, "contrast", (float(self.contrast[0]), float(self.contrast[1])))
+        if not 0.0 <= float(self.exposure_share) <= 1.0:
+            raise ConfigError(f"exposure_share must be a share in [0, 1], got {self.exposure_share!r}")
+        if len(self.exposure_mean) != 2 or not 0.0 < float(self.exposure_mean[0]) <= float(self.exposure_mean[1]) <= 1.0:
+            raise ConfigError(f"exposure_mean must be (low, high) with 0 < low <= high <= 1, got {self.exposure_mean!r}")
+        object.__setattr__(self, "exposure_mean", (float(self.exposure_mean[0]), float(self.exposure_mean[1])))
         if self.max_samples is not None and int(self.max_samples) < 2:
             raise ConfigError(f"max_samples must be >= 2 (a training and a validation sample) or None, "
                               f"got {self.max_samples!r}")
@@ -111,8 +125,10 @@ class TrainConfig:
 # numbers in the training report): the locator sees series 1 at the paper's 256×256, the segmenter
 # the 640×480 wrist series 2 at 96×72 (a multiple of 8 for the 4-level U-Net).
 _DEFAULTS: dict[str, dict[str, Any]] = {
-    "locator": {"epochs": 25, "batch_size": 32, "lr": 3e-3, "input_size": (256, 256), "patience": 0},
-    "segmenter": {"epochs": 12, "batch_size": 16, "lr": 5e-3, "input_size": (96, 72), "patience": 0},
+    "locator": {"epochs": 25, "batch_size": 32, "lr": 3e-3, "input_size": (256, 256), "patience": 0,
+                "exposure_share": 0.4, "exposure_norm": True},
+    "segmenter": {"epochs": 40, "batch_size": 16, "lr": 5e-3, "input_size": (96, 72), "patience": 0,
+                  "exposure_share": 0.4, "exposure_norm": True},
     # seed 002 §4.1: Adam 1e-3, batch 4, best by validation mean IoU; the 576×448 bin crop at 2/3 size
     # (288×224 trains in half the time, with 0.84 instead of 0.85 held-out mean IoU)
     "unet": {"epochs": 120, "batch_size": 4, "lr": 1e-3, "input_size": (384, 304), "patience": 0,

@@ -155,6 +155,34 @@ def segmenter_metrics(pred: torch.Tensor, target: torch.Tensor, config: TrainCon
             "foreground_f1": 2 * inter / (2 * inter + fp + fn) if (inter + fp + fn) else 1.0}
 
 
+FOREGROUND_THRESHOLDS = (0.3, 0.5, 0.7, 0.8, 0.85, 0.9, 0.93, 0.95, 0.97, 0.98, 0.99)
+
+
+def foreground_probability(out: torch.Tensor) -> torch.Tensor:
+    """``(N, C, H, W)`` logits → ``(N, H, W)`` probability of any object class (1 − P(background))."""
+    return 1.0 - torch.softmax(out, dim=1)[:, 0]
+
+
+def foreground_metrics(prob: torch.Tensor, target: torch.Tensor, config: TrainConfig) -> dict[str, float]:
+    """Seed 000's pixel F1 (eq 27) of object pixels at the best of :data:`FOREGROUND_THRESHOLDS`.
+
+    The balanced loss (eq 16–18) weighs the rare object pixels by α ≈ 0.97, so its raw output over-states
+    the part and argmax (a cut at 0.5) over-segments; the cut that serves the picker is chosen here, on the
+    validation split, and saved with the model (``threshold``) for inference. ``foreground_iou`` is at that
+    cut. ``prob``: ``(N, H, W)`` from :func:`foreground_probability`.
+    """
+    tf = target > 0
+    best: dict[str, float] | None = None
+    for t in FOREGROUND_THRESHOLDS:
+        pf = prob > t
+        tp, fp, fn = int((pf & tf).sum()), int((pf & ~tf).sum()), int((~pf & tf).sum())
+        f1 = 2 * tp / (2 * tp + fp + fn) if (tp + fp + fn) else 1.0
+        if best is None or f1 > best["foreground_f1"]:
+            best = {"foreground_f1": f1, "foreground_iou": tp / (tp + fp + fn) if (tp + fp + fn) else 1.0,
+                    "threshold": t}
+    return best
+
+
 # ----------------------------------------------------------------------------- unet (seed 002 §3.3–4.1)
 
 
@@ -200,6 +228,24 @@ def shuffle_and_contrast(x: torch.Tensor, gen: torch.Generator, config: TrainCon
     factor = contrast[0] + (contrast[1] - contrast[0]) * torch.rand(b, 1, 1, 1, generator=gen)
     mean = x.mean(dim=(1, 2, 3), keepdim=True)
     return ((x - mean) * factor + mean).clamp_(0.0, 1.0)
+
+
+def re_expose(x: torch.Tensor, gen: torch.Generator, config: TrainConfig) -> torch.Tensor:
+    """Scale a share ``config.exposure_share`` of the images so that their mean level is drawn from
+    ``config.exposure_mean``, then quantise to 8 bits. ``x``: ``(B, 3, H, W)`` in [0, 1].
+
+    The cell's weak light dims the whole scene about five times; photos cut out under strong light
+    and pasted on weak-light backgrounds never show a dim part, so the networks learn it here.
+    """
+    if config.exposure_share <= 0.0:
+        return x
+    b = x.shape[0]
+    pick = torch.rand(b, generator=gen) < config.exposure_share
+    lo, hi = config.exposure_mean
+    target = lo + (hi - lo) * torch.rand(b, generator=gen)
+    gain = torch.where(pick, target / x.mean(dim=(1, 2, 3)).clamp_min(1e-3), torch.ones(b))
+    out = (x * gain.view(b, 1, 1, 1)).clamp_(0.0, 1.0)
+    return torch.where(pick.view(b, 1, 1, 1), torch.round(out * 255.0) / 255.0, x)
 
 
 # ----------------------------------------------------------------------------- seed 001 §4.2–4.3 (pose_tasks)
@@ -267,19 +313,21 @@ def _grasp_spec() -> TaskSpec:
 TASKS: dict[str, TaskSpec] = {
     "locator": TaskSpec(
         kind="locator", model_name="locator", load=_load_locator,
-        model_kwargs=lambda data, cfg: {"input_size": cfg.input_size[0]},
+        model_kwargs=lambda data, cfg: {"input_size": cfg.input_size[0], "exposure_norm": cfg.exposure_norm},
         make_loss=lambda data: mse_loss,
         target_tensor=lambda y: torch.from_numpy(y),
         reduce_output=lambda out: out,
         metrics=locator_metrics, metric="px_error", higher_is_better=False, flip=_locator_flip,
+        photometric=re_expose,
     ),
     "segmenter": TaskSpec(
         kind="segmenter", model_name="segmenter", load=_load_segmenter,
-        model_kwargs=lambda data, cfg: {"n_classes": int(data.extras["n_classes"])},
+        model_kwargs=lambda data, cfg: {"n_classes": int(data.extras["n_classes"]), "exposure_norm": cfg.exposure_norm},
         make_loss=lambda data: (lambda out, y, a=float(data.extras["alpha"]): balanced_cross_entropy(out, y, a)),
         target_tensor=lambda y: torch.from_numpy(y).long(),
-        reduce_output=lambda out: out.argmax(1).to(torch.uint8),
-        metrics=segmenter_metrics, metric="foreground_iou", higher_is_better=True, flip=_segmenter_flip,
+        reduce_output=foreground_probability,
+        metrics=foreground_metrics, metric="foreground_f1", higher_is_better=True, flip=_segmenter_flip,
+        photometric=re_expose,
     ),
     "unet": TaskSpec(
         kind="unet", model_name="unet", load=_load_classes,

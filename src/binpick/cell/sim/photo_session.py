@@ -21,6 +21,8 @@ are all the synthesis needs. Layout written under ``DIR``::
     calibration/wrist/view_NN_<camera>.png + tool_poses.json
                                        the board fixed on the floor, the tool moved (stereo and hand-eye)
     sim_truth.json                     what calibration should recover (a real user has no such file)
+    manifest.json                      plane distances, the bin floor's height and ``part_height_m``
+                                       (each part's height above the floor lying flat, as a ruler gives it)
 
 A real user supplies the same folders from their own cameras.
 """
@@ -79,6 +81,7 @@ def shoot_photos(out_dir: Path, cfg: PhotoSessionConfig, cell_cfg: SimCellConfig
     out_dir = Path(out_dir)
     base = cell_cfg or SimCellConfig()
     files: dict[str, list[str]] = {"backgrounds": [], "parts": [], "calibration": []}
+    heights: dict[str, float] = {}
     for light in cfg.lights:
         progress(f"backgrounds under {light} light")
         cell = SimCell(dataclasses.replace(base, n_parts=0, parts=cfg.parts[:1], light=light, seed=cfg.seed,
@@ -91,6 +94,8 @@ def shoot_photos(out_dir: Path, cfg: PhotoSessionConfig, cell_cfg: SimCellConfig
             name = cell.part_types[cell.part_kind[1]].name
             for k, quat in enumerate(_resting_orientations(cfg.part_poses, cfg.seed)):
                 cell.place_part(1, cell.config.bin.center_xy_m, quat_wxyz=quat)
+                if k == 0:  # lying flat: what a user measures with a ruler
+                    heights[name] = float(cell.part_surface_points(1)[:, 2].max() - cell.config.bin.floor_thickness_m)
                 folder = out_dir / "parts" / name / (f"pose{k}" if k else "")
                 files["parts"] += _shoot_scene(cell, folder, "{camera}_" + f"{light}.png", cfg)
     more = background_light_names(cfg)[len(cfg.lights):]
@@ -105,6 +110,7 @@ def shoot_photos(out_dir: Path, cfg: PhotoSessionConfig, cell_cfg: SimCellConfig
     manifest = _manifest(cell, cfg, {k: [str(Path(p).relative_to(out_dir)) for p in v] for k, v in files.items()})
     manifest["background_lights"] = background_lights  # light settings of the extra backgrounds
     manifest["interferents"] = interferents
+    manifest["part_height_m"] = heights  # each part's height above the floor, lying flat (pose 0)
     write_json_atomic(out_dir / "manifest.json", manifest)
     return manifest
 
