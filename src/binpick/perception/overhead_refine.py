@@ -6,8 +6,8 @@ answers scatter by centimetres, its one output may fall between parts, and an
 interferent can pull it away. The segmenter was trained on the wrist views, where
 a part appears at a known metric scale: windows of the overhead image cut to the
 footprint the wrist camera sees at the standard height show the parts at that
-scale. Tiled over the bin, they give every silhouette; those of the part's size
-and colour (both measured on the part photos) are candidates, and the one nearest
+scale. Tiled over the bin, they give every silhouette; those of the part's size,
+colour and shape (measured on the part photos) are candidates, and the one nearest
 the CFN's answer is the fix: its centroid ray meets the working plane at the
 refined point. Nothing is trained for this step.
 """
@@ -123,7 +123,7 @@ def part_candidates(frame: Frame, segment: Segment, plane_z_m: float, lo_xy_m: n
             bu, bv, bw, bh = b.bbox_px
             area = b.area_px / px2_per_m2
             if bu <= 0 or bv <= 0 or bu + bw >= w or bv + bh >= h or not looks_like_part(crop[b.mask], area, look,
-                                                                                         look_cfg):
+                                                                                         look_cfg, b.mask):
                 continue
             chroma = chromaticity(crop[b.mask])
             uv = b.centroid_px + np.array([u0, v0], float)

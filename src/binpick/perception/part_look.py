@@ -1,18 +1,26 @@
-"""What the part looks like, from its photos: silhouette size and colour, and the check against both.
+"""What the part looks like, from its photos: silhouette size, colour and shape, and the check.
 
 Both levels of the two-level recipe see objects that are not the part (interferents,
 stains, parts of other sizes); a silhouette counts as the part only when its metric
-area and its chromaticity match what the part photos show. Chromaticity
-``(r, g) / (r + g + b)`` drops brightness, so the check holds in weak and strong light.
+area and its chromaticity match what the part photos show, and (seen from straight
+above, where the outline is the part's) its shape. Chromaticity ``(r, g) / (r + g + b)``
+drops brightness, so the check holds in weak and strong light; shapes are compared
+after centring, scaling and turning, so position, distance and heading drop out.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
-__all__ = ["PartLook", "LookConfig", "chromaticity", "area_bounds_m2", "looks_like_part"]
+__all__ = ["PartLook", "LookConfig", "chromaticity", "area_bounds_m2", "looks_like_part", "canonical_shape",
+           "shape_references", "shape_similarity"]
+
+SHAPE_GRID_PX = 64  # side of the canonical shape image
+SHAPE_AREA_PX = 700.0  # a canonical silhouette's area on it
+SHAPE_TURNS = 24  # reference rotations, 15° apart
 
 
 @dataclass(frozen=True)
@@ -21,6 +29,8 @@ class PartLook:
 
     areas_m2: tuple[float, ...]
     chroma: tuple[float, float]
+    # canonical photo silhouettes, turned and mirrored (shape_references)
+    shapes: tuple[np.ndarray, ...] = field(default=(), repr=False)
 
 
 @dataclass(frozen=True)
@@ -37,6 +47,9 @@ class LookConfig:
     # 40 × 35 mm end shows 0.6 of the flat photo's area)
     area_ratio: tuple[float, float] = (0.5, 1.3)
     max_chroma_dist: float = 0.08
+    # Below this aligned IoU with every photo silhouette the blob is another shape (a round stain of the part's
+    # colour and size, in the cell). Used where a mask is given (the overhead first level).
+    min_shape_iou: float = 0.86
 
 
 def chromaticity(rgb_pixels: np.ndarray) -> tuple[float, float]:
@@ -54,10 +67,46 @@ def area_bounds_m2(look: PartLook, cfg: LookConfig = LookConfig()) -> tuple[floa
     return cfg.area_ratio[0] * min(look.areas_m2), cfg.area_ratio[1] * max(look.areas_m2)
 
 
-def looks_like_part(rgb_pixels: np.ndarray, area_m2: float, look: PartLook, cfg: LookConfig = LookConfig()) -> bool:
-    """Whether a silhouette of ``area_m2`` whose pixels are ``rgb_pixels`` (``(N, 3)``) is the part."""
+def looks_like_part(rgb_pixels: np.ndarray, area_m2: float, look: PartLook, cfg: LookConfig = LookConfig(),
+                    mask: np.ndarray | None = None) -> bool:
+    """Whether a silhouette of ``area_m2`` whose pixels are ``rgb_pixels`` (``(N, 3)``) is the part; with its
+    ``mask`` (``(H, W)`` bool, seen from straight above) and reference shapes, its shape is compared too."""
     lo, hi = area_bounds_m2(look, cfg)
     if not lo <= area_m2 <= hi:
         return False
     r, g = chromaticity(rgb_pixels)
-    return float(np.hypot(r - look.chroma[0], g - look.chroma[1])) <= cfg.max_chroma_dist
+    if float(np.hypot(r - look.chroma[0], g - look.chroma[1])) > cfg.max_chroma_dist:
+        return False
+    return mask is None or not look.shapes or shape_similarity(mask, look.shapes) >= cfg.min_shape_iou
+
+
+def canonical_shape(mask: np.ndarray) -> np.ndarray:
+    """``(H, W)`` bool silhouette → ``(SHAPE_GRID_PX,)*2`` bool: centred on its centroid, scaled to
+    ``SHAPE_AREA_PX`` pixels (position and size drop out; rotation stays)."""
+    m = np.ascontiguousarray(mask, np.uint8)
+    mom = cv2.moments(m, binaryImage=True)
+    if mom["m00"] <= 0:
+        return np.zeros((SHAPE_GRID_PX, SHAPE_GRID_PX), bool)
+    cx, cy = mom["m10"] / mom["m00"], mom["m01"] / mom["m00"]
+    A = cv2.getRotationMatrix2D((cx, cy), 0.0, float(np.sqrt(SHAPE_AREA_PX / mom["m00"])))
+    A[:, 2] += (SHAPE_GRID_PX / 2 - cx, SHAPE_GRID_PX / 2 - cy)
+    return cv2.warpAffine(m, A, (SHAPE_GRID_PX, SHAPE_GRID_PX), flags=cv2.INTER_LINEAR) > 0
+
+
+def shape_references(masks: list[np.ndarray]) -> tuple[np.ndarray, ...]:
+    """Every photo silhouette canonical, turned in :data:`SHAPE_TURNS` steps and mirrored."""
+    c = SHAPE_GRID_PX / 2
+    out = []
+    for mask in masks:
+        base = canonical_shape(mask).astype(np.uint8)
+        for flipped in (base, base[:, ::-1].copy()):
+            for k in range(SHAPE_TURNS):
+                R = cv2.getRotationMatrix2D((c, c), 360.0 * k / SHAPE_TURNS, 1.0)
+                out.append(cv2.warpAffine(flipped, R, (SHAPE_GRID_PX, SHAPE_GRID_PX), flags=cv2.INTER_NEAREST) > 0)
+    return tuple(out)
+
+
+def shape_similarity(mask: np.ndarray, references: tuple[np.ndarray, ...]) -> float:
+    """The best IoU of ``mask``'s canonical shape with any reference (1: the same shape)."""
+    a = canonical_shape(mask)
+    return max(float((a & r).sum()) / max(float((a | r).sum()), 1.0) for r in references)

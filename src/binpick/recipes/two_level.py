@@ -22,8 +22,8 @@ from binpick.models.predictor import Predictor
 from binpick.perception.networks import cfn_locator, unet_segmenter
 from binpick.recipes.onboarding import ModelSet, OnboardingConfig
 from binpick.recipes.run_report import bin_empty, finish_report
-from binpick.perception.part_look import PartLook, chromaticity
-from binpick.synth.photo_folder import load_photo_folder, part_pixels, part_silhouette_areas_m2
+from binpick.perception.part_look import PartLook, chromaticity, shape_references
+from binpick.synth.photo_folder import load_photo_folder, part_mask, part_pixels, part_silhouette_areas_m2
 
 __all__ = ["TwoLevelRecipeConfig", "build_controller", "operating_threshold", "part_look", "part_height",
            "working_plane_z", "run_two_level", "part_centres", "nearest_part"]
@@ -41,7 +41,8 @@ class TwoLevelRecipeConfig:
 def build_controller(cell: Cell, models: ModelSet, cfg: TwoLevelRecipeConfig) -> TwoLevelController:
     """The controller on ONNX Runtime sessions of the two trained networks."""
     locate = cfn_locator(Predictor.load(models.locator, threads=cfg.threads))
-    segment = unet_segmenter(Predictor.load(models.segmenter, threads=cfg.threads), operating_threshold(models.segmenter))
+    segment = unet_segmenter(Predictor.load(models.segmenter, threads=cfg.threads),
+                             operating_threshold(models.segmenter))
     bg = cv2.imread(str(models.overhead_background), cv2.IMREAD_COLOR)
     ctl_cfg = cfg.controller
     if ctl_cfg.plane_z_m is None or ctl_cfg.min_part_z_m is None:
@@ -72,11 +73,12 @@ def part_height(photos: Path) -> tuple[float, float]:
 
 
 def part_look(models: ModelSet) -> PartLook:
-    """The part's silhouette areas (m², the wrist photos the segmenter was trained from) and colour (the
-    overhead photos): what the first level's fine step accepts as the part."""
+    """The part's silhouette areas (m², the wrist photos the segmenter was trained from), colour and shapes
+    (the overhead photos): what both levels accept as the part."""
     wrist = load_photo_folder(models.photos, 2, load_intrinsics(models.wrist_calibration))
     overhead = load_photo_folder(models.photos, 1, load_intrinsics(models.overhead_calibration))
-    return PartLook(part_silhouette_areas_m2(wrist), chromaticity(part_pixels(overhead)))
+    masks = [part_mask(spec) for spec in overhead.parts]
+    return PartLook(part_silhouette_areas_m2(wrist), chromaticity(part_pixels(overhead)), shape_references(masks))
 
 
 def operating_threshold(model_dir: Path) -> float | None:

@@ -150,6 +150,11 @@ def part_silhouette_areas_m2(inputs: SynthInputs) -> tuple[float, ...]:
     return tuple(areas)
 
 
+def part_mask(spec: PartSpec) -> np.ndarray:
+    """``(H, W)`` bool silhouette (alpha > 0) of a part cut-out."""
+    return _rgba(spec)[..., 3] > 0
+
+
 def part_pixels(inputs: SynthInputs) -> np.ndarray:
     """``(N, 3)`` uint8 RGB of every part cut-out's silhouette (alpha > 0), all poses together."""
     return np.concatenate([(rgba := _rgba(spec))[rgba[..., 3] > 0][:, :3] for spec in inputs.parts])

@@ -100,8 +100,10 @@ class TrainConfig:
         object.__setattr__(self, "contrast", (float(self.contrast[0]), float(self.contrast[1])))
         if not 0.0 <= float(self.exposure_share) <= 1.0:
             raise ConfigError(f"exposure_share must be a share in [0, 1], got {self.exposure_share!r}")
-        if len(self.exposure_mean) != 2 or not 0.0 < float(self.exposure_mean[0]) <= float(self.exposure_mean[1]) <= 1.0:
-            raise ConfigError(f"exposure_mean must be (low, high) with 0 < low <= high <= 1, got {self.exposure_mean!r}")
+        lo_hi = tuple(float(v) for v in self.exposure_mean)
+        if len(lo_hi) != 2 or not 0.0 < lo_hi[0] <= lo_hi[1] <= 1.0:
+            raise ConfigError(f"exposure_mean must be (low, high) with 0 < low <= high <= 1, "
+                              f"got {self.exposure_mean!r}")
         object.__setattr__(self, "exposure_mean", (float(self.exposure_mean[0]), float(self.exposure_mean[1])))
         if self.max_samples is not None and int(self.max_samples) < 2:
             raise ConfigError(f"max_samples must be >= 2 (a training and a validation sample) or None, "
