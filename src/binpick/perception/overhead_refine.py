@@ -23,7 +23,7 @@ from binpick.geometry.camera import pixel_to_plane, project_points
 from binpick.geometry.transforms import invert_T, transform_points
 from binpick.perception.blobs import find_blobs
 from binpick.perception.networks import Segment
-from binpick.perception.part_look import LookConfig, PartLook, area_bounds_m2, chromaticity, looks_like_part
+from binpick.perception.part_look import LookConfig, PartLook, area_bounds_m2, looks_like_part
 
 __all__ = ["RefineConfig", "Candidate", "crop_window", "tile_centres", "part_candidates", "refine_on_overhead"]
 
@@ -56,7 +56,6 @@ class Candidate:
 
     point_base_m: np.ndarray  # (3,) centroid ray on the working plane
     area_m2: float
-    chroma: tuple[float, float]
     pixel: np.ndarray  # (2,) centroid in the overhead image
 
 
@@ -125,14 +124,13 @@ def part_candidates(frame: Frame, segment: Segment, plane_z_m: float, lo_xy_m: n
             if bu <= 0 or bv <= 0 or bu + bw >= w or bv + bh >= h or not looks_like_part(crop[b.mask], area, look,
                                                                                          look_cfg, b.mask):
                 continue
-            chroma = chromaticity(crop[b.mask])
             uv = b.centroid_px + np.array([u0, v0], float)
             P = pixel_to_plane(uv, frame.intrinsics, frame.T_base_camera, np.array([0.0, 0.0, plane_z_m]),
                                np.array([0.0, 0.0, 1.0]))
             if P is None or not np.all((P[:2] >= lo_xy_m) & (P[:2] <= hi_xy_m)):
                 continue
             if all(np.linalg.norm(P[:2] - c.point_base_m[:2]) > 0.02 for c in found):
-                found.append(Candidate(P, area, chroma, uv))
+                found.append(Candidate(P, area, uv))
     return found
 
 

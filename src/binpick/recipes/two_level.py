@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import time
 from collections.abc import Callable
@@ -75,8 +76,15 @@ def part_height(photos: Path) -> tuple[float, float]:
 def part_look(models: ModelSet) -> PartLook:
     """The part's silhouette areas (m², the wrist photos the segmenter was trained from), colour and shapes
     (the overhead photos): what both levels accept as the part."""
-    wrist = load_photo_folder(models.photos, 2, load_intrinsics(models.wrist_calibration))
-    overhead = load_photo_folder(models.photos, 1, load_intrinsics(models.overhead_calibration))
+    return _part_look(models.photos, models.wrist_calibration, models.overhead_calibration)
+
+
+@functools.lru_cache(maxsize=8)
+def _part_look(photos: Path, wrist_calibration: Path, overhead_calibration: Path) -> PartLook:
+    # Reading and cutting out the photo folder takes about a second; a bench builds a controller per bin.
+    # A finished photo session is never rewritten (another configuration is another folder).
+    wrist = load_photo_folder(photos, 2, load_intrinsics(wrist_calibration))
+    overhead = load_photo_folder(photos, 1, load_intrinsics(overhead_calibration))
     masks = [part_mask(spec) for spec in overhead.parts]
     return PartLook(part_silhouette_areas_m2(wrist), chromaticity(part_pixels(overhead)), shape_references(masks))
 

@@ -31,7 +31,7 @@ import numpy as np
 
 from binpick.errors import DatasetError, ImageError
 from binpick.geometry.camera import CameraIntrinsics
-from binpick.synth.inputs import InterferentSpec, PartSpec
+from binpick.synth.inputs import InterferentSpec, PartSpec, load_cutouts
 from binpick.synth.roi import cutout_from_mask, extract_roi, segment_part
 from binpick.synth.variants import get_variant, select_backgrounds
 
@@ -130,10 +130,9 @@ def load_photo_folder(photos: Path, level: int, calibration: CameraIntrinsics | 
 
 
 def _rgba(spec: PartSpec) -> np.ndarray:
-    if isinstance(spec.image, np.ndarray):
-        return spec.image
-    bgra = cv2.imread(str(spec.image), cv2.IMREAD_UNCHANGED)
-    return bgra[..., [2, 1, 0, 3]]
+    """The cut-out, checked and decoded by the synthesis loader (RGB premultiplied by alpha: the silhouette
+    and the colour's chromaticity are the same)."""
+    return load_cutouts([spec])[0].premul
 
 
 def part_silhouette_areas_m2(inputs: SynthInputs) -> tuple[float, ...]:
