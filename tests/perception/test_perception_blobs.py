@@ -4,7 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
-from binpick.perception.blobs import find_blobs, nearest_blob
+from binpick.perception.blobs import fill_holes, find_blobs, largest_component, nearest_blob
 
 
 def test_two_rectangles():
@@ -30,3 +30,18 @@ def test_small_noise_and_round_shapes():
     assert nearest_blob([], np.zeros(2)) is None
     with pytest.raises(ValueError):
         find_blobs(np.zeros((4, 4, 3)))
+
+
+def test_largest_component_and_fill_holes():
+    m = np.zeros((50, 60), bool)
+    m[5:25, 5:35] = True
+    m[10:15, 10:20] = False  # a hole
+    m[40:45, 40:45] = True  # a smaller piece
+    big = largest_component(m)
+    assert big.sum() == 20 * 30 - 50 and not big[40:45, 40:45].any()
+    filled = fill_holes(big)
+    assert filled.sum() == 600 and filled[10:15, 10:20].all()
+    assert not largest_component(np.zeros((4, 4), bool)).any()
+    edge = np.zeros((10, 10), bool)
+    edge[:, :3] = True  # touching the border: nothing enclosed, nothing added
+    assert np.array_equal(fill_holes(edge), edge)

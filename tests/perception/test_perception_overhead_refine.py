@@ -14,7 +14,7 @@ from binpick.perception.overhead_refine import (
     refine_on_overhead,
     tile_centres,
 )
-from binpick.perception.part_look import LookConfig, PartLook, chromaticity, looks_like_part
+from binpick.perception.part_look import LookConfig, PartLook, chromaticity, looks_like_part, shape_references
 
 INTR = CameraIntrinsics.from_fovy(640, 480, np.radians(28.5))
 T_BASE_CAM = make_T(np.diag([1.0, -1.0, -1.0]), np.array([0.45, 0.0, 1.01]))  # straight down, as the cell's
@@ -67,6 +67,25 @@ def test_the_part_is_found_to_a_fraction_of_a_millimetre(xy, yaw):
     assert len(found) == 1  # seen whole in several overlapping windows, kept once
     np.testing.assert_allclose(found[0].point_base_m, [*xy, PLANE_Z], atol=5e-4)
     assert found[0].area_m2 == pytest.approx(0.0024, rel=0.1)
+
+
+def _stain(rgb, centre_xy, radius_m, colour):
+    uv = project_points(transform_points(invert_T(T_BASE_CAM), np.array([[*centre_xy, PLANE_Z]])), INTR)[0]
+    cv2.circle(rgb, tuple(int(round(x)) for x in uv), int(round(radius_m * INTR.fx / (1.01 - PLANE_Z))), colour, -1)
+
+
+def test_a_part_on_a_stain_of_another_colour_is_cut_from_it():
+    flat = _frame(((0.45, 0.0), (0.06, 0.04), 0.0, BLUE))
+    look = PartLook(LOOK.areas_m2, LOOK.chroma, shape_references([_segment(flat.rgb) > 0.5]))
+    frame = _frame()
+    _stain(frame.rgb, (0.35, 0.045), 0.03, RED)  # the network (here: anything bright) merges the two
+    _draw(frame.rgb, (0.38, 0.06), (0.06, 0.04), 0.4, BLUE)
+    found = part_candidates(frame, _segment, PLANE_Z, BIN_LO, BIN_HI, look)
+    assert len(found) == 1
+    np.testing.assert_allclose(found[0].point_base_m[:2], [0.38, 0.06], atol=1e-3)
+    same_colour = _frame()
+    _stain(same_colour.rgb, (0.36, 0.05), 0.028, BLUE)  # the part's colour and size, but round
+    assert part_candidates(same_colour, _segment, PLANE_Z, BIN_LO, BIN_HI, look) == []
 
 
 def test_other_colours_and_sizes_are_passed_over():

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-__all__ = ["Blob", "find_blobs", "nearest_blob"]
+__all__ = ["Blob", "find_blobs", "nearest_blob", "largest_component", "fill_holes"]
 
 
 @dataclass(frozen=True)
@@ -73,3 +73,18 @@ def nearest_blob(blobs: list[Blob], uv_px: np.ndarray) -> Blob | None:
     if not blobs:
         return None
     return min(blobs, key=lambda b: float(np.linalg.norm(b.centroid_px - np.asarray(uv_px, float))))
+
+
+def largest_component(mask: np.ndarray) -> np.ndarray:
+    """``(H, W)`` bool: the largest 8-connected component of ``mask`` (all False when it is empty)."""
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    if n <= 1:
+        return np.zeros(mask.shape, dtype=bool)
+    return labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+
+
+def fill_holes(mask: np.ndarray) -> np.ndarray:
+    """``(H, W)`` bool: ``mask`` with every region it encloses filled (what its outline holds)."""
+    padded = np.pad(mask.astype(np.uint8), 1)
+    cv2.floodFill(padded, np.zeros((padded.shape[0] + 2, padded.shape[1] + 2), np.uint8), (0, 0), 2)
+    return (padded != 2)[1:-1, 1:-1]

@@ -23,7 +23,7 @@ from binpick.geometry.camera import pixel_to_plane, project_points
 from binpick.geometry.transforms import invert_T, transform_points
 from binpick.perception.blobs import find_blobs
 from binpick.perception.networks import Segment
-from binpick.perception.part_look import LookConfig, PartLook, area_bounds_m2, looks_like_part
+from binpick.perception.part_look import LookConfig, PartLook, area_bounds_m2, part_silhouette
 
 __all__ = ["RefineConfig", "Candidate", "crop_window", "tile_centres", "part_candidates", "refine_on_overhead"]
 
@@ -102,8 +102,8 @@ def _crop(rgb: np.ndarray, window: tuple[int, int, int, int]) -> np.ndarray:
 def part_candidates(frame: Frame, segment: Segment, plane_z_m: float, lo_xy_m: np.ndarray, hi_xy_m: np.ndarray,
                     look: PartLook, cfg: RefineConfig = RefineConfig(),
                     look_cfg: LookConfig = LookConfig()) -> list[Candidate]:
-    """Every silhouette of the part's size and colour inside ``lo..hi`` grown by ``cfg.margin_m`` (base frame,
-    metres).
+    """Every silhouette of the part's size, colour and shape inside ``lo..hi`` grown by ``cfg.margin_m`` (base
+    frame, metres): the blob, or the part within it (:func:`part_silhouette`).
 
     A silhouette touching its window's edge is cut; the overlapping window shows it whole. Silhouettes
     seen in two windows (closer than 2 cm on the plane) are kept once.
@@ -120,17 +120,19 @@ def part_candidates(frame: Frame, segment: Segment, plane_z_m: float, lo_xy_m: n
         px2_per_m2 = (w / cfg.footprint_m[0]) * (h / cfg.footprint_m[1])
         for b in find_blobs(segment(crop), cfg.threshold, max(int(area_lo * px2_per_m2), 8)):
             bu, bv, bw, bh = b.bbox_px
-            area = b.area_px / px2_per_m2
-            if bu <= 0 or bv <= 0 or bu + bw >= w or bv + bh >= h or not looks_like_part(crop[b.mask], area, look,
-                                                                                         look_cfg, b.mask):
+            if bu <= 0 or bv <= 0 or bu + bw >= w or bv + bh >= h:
                 continue
-            uv = b.centroid_px + np.array([u0, v0], float)
+            part = part_silhouette(crop, b.mask, 1.0 / px2_per_m2, look, look_cfg)
+            if part is None:
+                continue
+            vs, us = np.nonzero(part)
+            uv = np.array([us.mean() + u0, vs.mean() + v0])
             P = pixel_to_plane(uv, frame.intrinsics, frame.T_base_camera, np.array([0.0, 0.0, plane_z_m]),
                                np.array([0.0, 0.0, 1.0]))
             if P is None or not np.all((P[:2] >= lo_xy_m) & (P[:2] <= hi_xy_m)):
                 continue
             if all(np.linalg.norm(P[:2] - c.point_base_m[:2]) > 0.02 for c in found):
-                found.append(Candidate(P, area, uv))
+                found.append(Candidate(P, float(part.sum()) / px2_per_m2, uv))
     return found
 
 

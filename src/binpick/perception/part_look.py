@@ -6,6 +6,8 @@ area and its chromaticity match what the part photos show, and (seen from straig
 above, where the outline is the part's) its shape. Chromaticity ``(r, g) / (r + g + b)``
 drops brightness, so the check holds in weak and strong light; shapes are compared
 after centring, scaling and turning, so position, distance and heading drop out.
+Where a silhouette fails, :func:`part_silhouette` tries what it may hide: holes the
+network left inside the part, and stains of other colours it merged with the part.
 """
 
 from __future__ import annotations
@@ -15,8 +17,10 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from binpick.perception.blobs import fill_holes, largest_component
+
 __all__ = ["PartLook", "LookConfig", "chromaticity", "area_bounds_m2", "looks_like_part", "canonical_shape",
-           "shape_references", "shape_similarity"]
+           "shape_references", "shape_similarity", "part_coloured", "part_silhouette"]
 
 SHAPE_GRID_PX = 64  # side of the canonical shape image
 SHAPE_AREA_PX = 700.0  # a canonical silhouette's area on it
@@ -50,6 +54,9 @@ class LookConfig:
     # Below this aligned IoU with every photo silhouette the blob is another shape (a round stain of the part's
     # colour and size, in the cell). Used where a mask is given (the overhead first level).
     min_shape_iou: float = 0.86
+    # A pixel is of the part's colour this close to its chromaticity (looser than the mean's tolerance:
+    # one pixel is noisier than a silhouette's mean, most of all in weak light).
+    max_pixel_chroma_dist: float = 0.10
 
 
 def chromaticity(rgb_pixels: np.ndarray) -> tuple[float, float]:
@@ -110,3 +117,45 @@ def shape_similarity(mask: np.ndarray, references: tuple[np.ndarray, ...]) -> fl
     """The best IoU of ``mask``'s canonical shape with any reference (1: the same shape)."""
     a = canonical_shape(mask)
     return max(float((a & r).sum()) / max(float((a | r).sum()), 1.0) for r in references)
+
+
+def part_coloured(rgb: np.ndarray, look: PartLook, max_dist: float) -> np.ndarray:
+    """``(H, W)`` bool: pixels of ``rgb`` (``(H, W, 3)``) whose chromaticity lies within ``max_dist`` of the
+    part's (black pixels are not)."""
+    p = np.asarray(rgb, np.float64)
+    total = p.sum(axis=2)
+    lit = total > 3.0
+    total = np.maximum(total, 1.0)
+    dist = np.hypot(p[..., 0] / total - look.chroma[0], p[..., 1] / total - look.chroma[1])
+    return lit & (dist <= max_dist)
+
+
+def part_silhouette(rgb: np.ndarray, mask: np.ndarray, m2_per_px2: float, look: PartLook,
+                    cfg: LookConfig = LookConfig()) -> np.ndarray | None:
+    """The part's silhouette within a segmented blob seen from straight above, or None.
+
+    Tried in turn, the first that :func:`looks_like_part` accepts: the blob as it is; its outline filled
+    (the network left a hole inside the part); its pixels of the part's colour, opened, the largest piece
+    and filled (the part lies on a stain of another colour that the network merged with it). A stain of
+    the part's own colour keeps its shape through all three, so the shape check still passes over it.
+
+    Args:
+        rgb: ``(H, W, 3)`` uint8 image the blob was segmented from.
+        mask: ``(H, W)`` bool blob.
+        m2_per_px2: square metres one pixel covers on the working plane.
+        look: the part's areas, colour and shapes from its photos.
+        cfg: tolerances.
+    """
+    if rgb.shape[:2] != mask.shape:
+        raise ValueError(f"rgb {rgb.shape} and mask {mask.shape} must have the same height and width")
+    tries = [mask, fill_holes(mask)]
+    if look.shapes:
+        coloured = (mask & part_coloured(rgb, look, cfg.max_pixel_chroma_dist)).astype(np.uint8)
+        coloured = cv2.morphologyEx(coloured, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+        tries.append(fill_holes(largest_component(coloured)))
+    for k, m in enumerate(tries):
+        if k and np.array_equal(m, tries[k - 1]):
+            continue
+        if m.any() and looks_like_part(rgb[m], float(m.sum()) * m2_per_px2, look, cfg, m):
+            return m
+    return None

@@ -28,6 +28,7 @@ import cv2
 import numpy as np
 
 from binpick.errors import ImageError
+from binpick.perception.blobs import fill_holes, largest_component
 
 __all__ = ["segment_part", "cutout_from_mask", "extract_roi", "load_cutout", "extract_roi_from_files"]
 
@@ -60,25 +61,11 @@ def _difference(photo: np.ndarray, background: np.ndarray) -> np.ndarray:
     return np.max(np.abs(_lab(p) - _lab(b * gain)), axis=2)
 
 
-def _largest_component(mask: np.ndarray) -> np.ndarray:
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
-    if n <= 1:
-        return np.zeros(mask.shape, dtype=bool)
-    return labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-
-
-def _fill_holes(mask: np.ndarray) -> np.ndarray:
-    padded = np.pad(mask.astype(np.uint8), 1)
-    outside = padded.copy()
-    cv2.floodFill(outside, np.zeros((padded.shape[0] + 2, padded.shape[1] + 2), np.uint8), (0, 0), 2)
-    return (outside != 2)[1:-1, 1:-1]
-
-
 def _clean(mask: np.ndarray, k: int) -> np.ndarray:
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
     m = cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_OPEN, kernel)
     m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * k + 1, 2 * k + 1)))
-    return _fill_holes(_largest_component(m.astype(bool)))
+    return fill_holes(largest_component(m.astype(bool)))
 
 
 def _iou(a: np.ndarray, b: np.ndarray) -> float:
@@ -112,7 +99,7 @@ def _grabcut(photo: np.ndarray, mask: np.ndarray, iterations: int) -> np.ndarray
         return mask
     out = np.zeros(mask.shape, dtype=bool)
     out[y0:y1, x0:x1] = (gc == cv2.GC_FGD) | (gc == cv2.GC_PR_FGD)
-    out = _fill_holes(_largest_component(out))
+    out = fill_holes(largest_component(out))
     return out if _iou(out, mask) >= 0.8 else mask
 
 
