@@ -4,6 +4,8 @@ The networks are replaced by scripted first-level answers and the cell's own
 instance masks, so that these tests check the control logic alone.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -77,3 +79,44 @@ def test_nothing_found_anywhere_gives_up_after_the_relocation_limit():
     result = TwoLevelController(cell, lambda rgb: empty, _TruthSegmenter(cell), cfg).cycle()
     assert not result.attempted and not result.success
     assert result.relocations == 2 and result.reason.startswith("not_in_view")
+
+
+def _tilted(est):
+    """``est`` with its normal leaned 20° about base x (what a bad pair view gives)."""
+    a = np.radians(20.0)
+    return dataclasses.replace(est, normal_base=np.array([0.0, -np.sin(a), np.cos(a)]))
+
+
+def _plane_too_high(est):
+    """``est`` on a plane 20 mm above where its centroids meet (a face the dense disparity matched wrongly)."""
+    return dataclasses.replace(est, point_base_m=est.point_base_m + [0.0, 0.0, 0.02])
+
+
+@pytest.mark.parametrize("second_look_m, bad_view",
+                         [(0.04, _tilted), (0.0, _tilted), (0.04, _plane_too_high), (0.0, _plane_too_high)])
+def test_a_doubtful_estimate_is_looked_at_again_from_shifted_views(second_look_m, bad_view):
+    cell = SimCell(SimCellConfig(parts=("cuboid",), n_parts=1, seed=3))
+    cell.place_part(1, (0.55, -0.05))
+    cell.wait(0.5)
+    part_mn = _mn_of(cell, np.r_[cell.part_states()[0].T_world_part[:2, 3], 0.02])
+    cfg = TwoLevelConfig(plane_z_m=CUBOID_TOP_Z_M, max_relocations=0, second_look_m=second_look_m)
+    ctl = TwoLevelController(cell, lambda rgb: part_mn, _TruthSegmenter(cell), cfg)
+    stereo, views = ctl._stereo, []
+
+    def centred_views_lean(expected_base_m=None):  # only the view from straight above the part is bad
+        views.append(expected_base_m)
+        est = stereo(expected_base_m)
+        return bad_view(est) if est is not None and expected_base_m is None else est
+
+    ctl._stereo = centred_views_lean
+    result = ctl.cycle()
+    if second_look_m:
+        assert result.success, result.reason
+        assert any(v is not None for v in views)  # looked again, at the estimate
+        assert result.iterations >= 2  # the servo's view and at least one shifted one
+    elif bad_view is _plane_too_high:  # no other view: the first estimate, pickable, stands
+        assert result.success, result.reason
+        assert all(v is None for v in views)
+    else:
+        assert not result.attempted and result.reason.startswith("not_in_view")
+        assert all(v is None for v in views)

@@ -1,5 +1,7 @@
 """The second level on a synthetic parallel pair: the part's point, and the silhouettes it passes over."""
 
+import dataclasses
+
 import cv2
 import numpy as np
 import pytest
@@ -51,6 +53,12 @@ def test_the_part_under_the_pair_is_triangulated():
     est = _locate(left, right, look=LOOK)
     assert est.equation == "eq24"
     np.testing.assert_allclose(est.point_base_m, [0.46, 0.01, TOP_Z], atol=1.5e-3)
+    # without a plane fit the point is the centroids' own
+    np.testing.assert_array_equal(est.centroid_point_base_m, est.point_base_m)
+    assert est.plane_offset_m == 0.0
+    lifted = dataclasses.replace(est, point_base_m=est.point_base_m + [0.0, 0.0, 0.012])
+    assert lifted.plane_offset_m == pytest.approx(0.012)
+    assert dataclasses.replace(est, centroid_point_base_m=None).plane_offset_m == 0.0
 
 
 def test_an_interferent_nearer_the_axis_is_passed_over():

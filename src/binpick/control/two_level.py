@@ -59,6 +59,18 @@ class TwoLevelConfig:
     # one): the suction lip seals only within about 6° of the face, and in the cell tilted approaches along the
     # estimated normal sealed 0 of 7 times (every pick at an estimated tilt under 5° sealed but 6 of 94).
     max_tilt_deg: float = 6.0
+    # An estimate whose fitted plane lies further than this from the two centroids' own depth (eq 24) is
+    # looked at again: one of the two is wrong. In the cell, right estimates stayed within 7 mm; 13-19 mm came
+    # with flat parts put 35 mm high, and with parts tilted 20-43° seen as flat from a second view (which did
+    # not seal); 28 mm and more with a wrong pairing of centroids under a right plane. Where no other view
+    # agrees, the first estimate stands.
+    max_plane_offset_m: float = 0.010
+    # An estimate that is not trusted (too steep, too low, or its two depths apart) is looked at again from views
+    # shifted this far along and across the stereo baseline; the first trusted one of the same part is taken
+    # (0: no second looks). In weak light the view from straight above put some flat parts 35 mm too high and
+    # 11-21° tilted, view after view (14 of 144 parts stayed in the bins); a view 4 cm along the baseline saw
+    # them right.
+    second_look_m: float = 0.04
     repeat_radius_m: float = 0.03  # a fix this close to one already tried counts as the same spot
     suppress_radius_m: float = 0.035
     suppress_cycles: int = 4  # how long a failed spot stays masked
@@ -124,6 +136,10 @@ class TwoLevelController:
                 fix = dataclasses.replace(fix, point_base_m=np.r_[xy, self.cfg.plane_z_m], source="scan")
             tried.append(fix.point_base_m[:2])
             est, iterations, errors = self.second_level(fix)
+            if est is not None and not self._trusted(est):
+                again, looks = self.look_again(est)
+                iterations += looks
+                est = again or est  # no better view: the servo's own estimate, if pickable, is tried
             if est is not None and self._pickable(est):
                 return self._pick(fix, est, iterations, relocations, t_first, errors)
             # No part in the wrist view (or it leans too steeply, or lies flat on the floor like a stain):
@@ -197,11 +213,33 @@ class TwoLevelController:
             target = est.point_base_m.copy()
         return est, cfg.max_iterations, tuple(errors)
 
+    def look_again(self, est: StereoEstimate) -> tuple[StereoEstimate | None, int]:
+        """A trusted estimate of the same part from views shifted ``second_look_m`` along, then across, the
+        stereo baseline (None when no view gives one), and how many views were taken."""
+        shift = self.cfg.second_look_m
+        if shift <= 0:
+            return None, 0
+        R_base_tool = self.cell.tool_pose()[:3, :3]
+        looks = 0
+        for direction in (R_base_tool[:, 0], -R_base_tool[:, 0], R_base_tool[:, 1], -R_base_tool[:, 1]):
+            if not self.move_above(est.point_base_m + shift * np.r_[direction[:2], 0.0]):
+                continue
+            looks += 1
+            again = self._stereo(expected_base_m=est.point_base_m)
+            if (again is not None and self._trusted(again)
+                    and np.linalg.norm(again.point_base_m[:2] - est.point_base_m[:2]) < self.cfg.repeat_radius_m):
+                return again, looks
+        return None, looks
+
     # --------------------------------------------------------------- helpers
     def _pickable(self, est: StereoEstimate) -> bool:
         """Flat enough for the cup, and standing above the floor as a part does."""
         low = self.cfg.min_part_z_m is not None and est.point_base_m[2] < self.cfg.min_part_z_m
         return not low and tilt_deg(est) <= self.cfg.max_tilt_deg
+
+    def _trusted(self, est: StereoEstimate) -> bool:
+        """Pickable, and its fitted plane where its centroids meet (the pair's two depths agree)."""
+        return self._pickable(est) and abs(est.plane_offset_m) <= self.cfg.max_plane_offset_m
 
     def _bin_box(self):
         """The bin's interior (the workspace zone named ``bin``), or None if the cell has none."""
@@ -216,10 +254,13 @@ class TwoLevelController:
         return fix if np.allclose(xy, fix.point_base_m[:2]) else dataclasses.replace(
             fix, point_base_m=np.r_[xy, fix.point_base_m[2]])
 
-    def _stereo(self) -> StereoEstimate | None:
+    def _stereo(self, expected_base_m: np.ndarray | None = None) -> StereoEstimate | None:
+        """The wrist pair's estimate of the part nearest ``expected_base_m`` (default: on the tool axis at the
+        standard height)."""
         left, right = self.cell.capture("wrist_left"), self.cell.capture("wrist_right")
-        axis_point = self.cell.tool_pose()[:3, 3] - np.array([0.0, 0.0, self.cfg.standard_height_m])
-        return locate_in_pair(left, right, self.segment(left.rgb), self.segment(right.rgb), axis_point,
+        expected = (self.cell.tool_pose()[:3, 3] - np.array([0.0, 0.0, self.cfg.standard_height_m])
+                    if expected_base_m is None else np.asarray(expected_base_m, float))
+        return locate_in_pair(left, right, self.segment(left.rgb), self.segment(right.rgb), expected,
                               self.cfg.stereo, self.part_look, self.cfg.look, [d for d, _ in self._suppressed])
 
     def move_above(self, point: np.ndarray) -> bool:

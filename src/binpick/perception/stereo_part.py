@@ -58,6 +58,8 @@ class StereoEstimate:
         equation: ``"eq24"`` (parallel pair) or ``"eq23"`` (general).
         centroid_left_px, centroid_right_px: ``(2,)`` raw-image centroids used.
         plane: the plane the point lies on (left camera frame): the local surface, else the top face; or None.
+        centroid_point_base_m: ``(3,)`` where the two centroid rays meet (eq 24 / 23), before any plane fit;
+            a fitted plane far from it comes from a face the dense disparity matched wrongly.
     """
 
     point_base_m: np.ndarray
@@ -69,6 +71,14 @@ class StereoEstimate:
     centroid_right_px: np.ndarray
     plane: PlaneFit | None = None
     blobs: tuple[int, int] = field(default=(0, 0))  # silhouettes found left, right
+    centroid_point_base_m: np.ndarray | None = None
+
+    @property
+    def plane_offset_m(self) -> float:
+        """Height of the point on the fitted plane above the centroids' own point (0 without either)."""
+        if self.centroid_point_base_m is None:
+            return 0.0
+        return float(self.point_base_m[2] - self.centroid_point_base_m[2])
 
 
 def locate_in_pair(left: Frame, right: Frame, prob_left: np.ndarray, prob_right: np.ndarray,
@@ -112,6 +122,7 @@ def locate_in_pair(left: Frame, right: Frame, prob_left: np.ndarray, prob_right:
     if paired is None:
         return None
     blob_r, P_left, equation = paired
+    P_centroids = P_left
     c_l = blob_l.centroid_px
     plane = None
     if cfg.surface:
@@ -137,6 +148,7 @@ def locate_in_pair(left: Frame, right: Frame, prob_left: np.ndarray, prob_right:
         centroid_right_px=blob_r.centroid_px,
         plane=plane,
         blobs=(len(blobs_l), len(blobs_r)),
+        centroid_point_base_m=transform_points(left.T_base_camera, P_centroids[None])[0],
     )
 
 
