@@ -139,7 +139,7 @@ class TwoLevelController:
             if est is not None and not self._trusted(est):
                 again, looks = self.look_again(est)
                 iterations += looks
-                est = again or est  # no better view: the servo's own estimate, if pickable, is tried
+                est = est if again is None else again  # no better view: the servo's own, if pickable, is tried
             if est is not None and self._pickable(est):
                 return self._pick(fix, est, iterations, relocations, t_first, errors)
             # No part in the wrist view (or it leans too steeply, or lies flat on the floor like a stain):
