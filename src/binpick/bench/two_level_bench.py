@@ -131,9 +131,8 @@ def _table1(cfg: TwoLevelBenchConfig, base: SimCellConfig, models: dict[str, Mod
                     and _in_both_wrist_views(cell)
                 hits[v][cond].append(bool(ok))
                 if fix is not None:
-                    cfn = fix.cfn_point_base_m if fix.cfn_point_base_m is not None else fix.point_base_m
                     errs[v][cond].append(np.r_[np.abs(fix.point_base_m[:2] - centre),
-                                               np.abs(cfn[:2] - centre)] * 1000)
+                                               np.abs(fix.cfn_answer_base_m[:2] - centre)] * 1000)
         say(f"  {cond}: " + ", ".join(f"{v} {np.mean(hits[v][cond]):.0%}" for v in cfg.variants))
     table1 = {v: {c: float(np.mean(h)) for c, h in hits[v].items()} for v in cfg.variants}
     return table1, _error_table(errs, 0), _error_table(errs, 2)

@@ -1,7 +1,8 @@
 """Seed 000's two-level controller (§3, §4.3): coarse overhead fix, fine stereo servo, suction pick.
 
-One cycle: locate a part on the overhead image (the CFN, refined by the wrist
-segmenter on a crop around its answer: :mod:`binpick.perception.overhead_refine`),
+One cycle: locate a part on the overhead image (the CFN, then the part-like
+silhouette nearest its answer that the wrist segmenter finds on windows tiled
+over the bin: :mod:`binpick.perception.overhead_refine`),
 wait until that fix is motionless (< 12 mm over 1 s) → move
 the tool to the standard height above it → servo on the wrist-pair estimate
 until the part's centre is under the middle of the two lenses (or the
@@ -21,8 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from binpick.cell.interface import Cell, Frame
-from binpick.control.suction_pick import (SuctionPickConfig, execute_suction_pick, lift_to_transit,
-                                          plan_suction_pick)
+from binpick.control.suction_pick import SuctionPickConfig, execute_suction_pick, lift_to_transit, plan_suction_pick
 from binpick.errors import CellError, ConfigError
 from binpick.geometry.transforms import R_TOOL_DOWN, make_T
 from binpick.perception.motionless import is_motionless

@@ -38,6 +38,11 @@ class OverheadFix:
     source: str = "cfn"  # "cfn"; "cfn+refine" after the fine step; "scan" when the controller looked elsewhere
     cfn_point_base_m: np.ndarray | None = None  # (3,) the CFN's own answer when the fine step moved the fix
 
+    @property
+    def cfn_answer_base_m(self) -> np.ndarray:
+        """``(3,)`` the CFN's own answer: before the fine step moved the fix, else the fix itself."""
+        return self.point_base_m if self.cfn_point_base_m is None else self.cfn_point_base_m
+
 
 def locate_on_plane(frame: Frame, locate: Locate, plane_z_m: float) -> OverheadFix | None:
     """Run the locator on ``frame`` and intersect the answer's ray with the plane ``z = plane_z_m``.

@@ -16,14 +16,14 @@ import numpy as np
 from binpick.calibration.storage import load_intrinsics
 from binpick.cell.interface import Cell
 from binpick.cell.truth import GroundTruthSource
-from binpick.errors import ConfigError
 from binpick.control.pick_report import AttemptRecord, PickRunReport
 from binpick.control.two_level import CycleResult, TwoLevelConfig, TwoLevelController, run_cycles, tilt_deg
+from binpick.errors import ConfigError
 from binpick.models.predictor import Predictor
 from binpick.perception.networks import cfn_locator, unet_segmenter
+from binpick.perception.part_look import PartLook, chromaticity, shape_references
 from binpick.recipes.onboarding import ModelSet, OnboardingConfig
 from binpick.recipes.run_report import bin_empty, finish_report
-from binpick.perception.part_look import PartLook, chromaticity, shape_references
 from binpick.synth.photo_folder import load_photo_folder, part_mask, part_pixels, part_silhouette_areas_m2
 
 __all__ = ["TwoLevelRecipeConfig", "build_controller", "operating_threshold", "part_look", "part_height",
@@ -127,8 +127,7 @@ def _record(n: int, r: CycleResult, names: dict[int, str], clock: dict, cell: Ce
     centres = clock["centres"]
     fix = r.first_level
     _, err_mm = nearest_part(centres, fix.point_base_m if fix else None)
-    cfn = fix.cfn_point_base_m if fix is not None and fix.cfn_point_base_m is not None else None
-    _, cfn_mm = nearest_part(centres, cfn if cfn is not None else (fix.point_base_m if fix else None))
+    _, cfn_mm = nearest_part(centres, fix.cfn_answer_base_m if fix else None)
     picked_id, _ = nearest_part(centres, r.estimate.point_base_m if r.estimate is not None else None)
     tilt = tilt_deg(r.estimate) if r.estimate is not None else 0.0
     return AttemptRecord(
