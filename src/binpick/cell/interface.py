@@ -19,6 +19,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from binpick.cell.description import CellDescription
 from binpick.cell.workspace import WorkspaceLimits
 from binpick.geometry.camera import CameraIntrinsics
 
@@ -70,6 +71,10 @@ class Cell(Protocol):
 
     @property
     def workspace(self) -> WorkspaceLimits: ...
+
+    def describe(self) -> CellDescription:
+        """The cell's camera models, tool, bin and tray (constant over the cell's life)."""
+        ...
 
     def capture(self, camera: str) -> Frame:
         """Capture one frame; raises UnknownNameError for an unknown camera."""

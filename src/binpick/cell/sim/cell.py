@@ -12,12 +12,14 @@ oracle and the benchmarks, :class:`binpick.cell.truth.GroundTruthSource`.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import re
 
 import mujoco
 import numpy as np
 
+from binpick.cell.description import BinRegion, CameraModel, CellDescription, ToolDescription
 from binpick.cell.interface import Frame
 from binpick.cell.sim import ground_truth
 from binpick.cell.sim.board import BoardSpec, board_corners_world, place_board
@@ -60,12 +62,17 @@ class SimCell:
         self._workspace = cell_workspace(self.config.bin, self.tool)
         self._measured_limits = self._workspace.tolerant(0.003)
         self.rig: CameraRig | None = None
+        self._description: CellDescription | None = None
         self.reset(self.config.seed)
 
     # ----------------------------------------------------------------- episode
-    def reset(self, seed: int | None = None) -> None:
-        """Build a new bin for ``seed`` (default: the configured seed) and let it settle."""
+    def reset(self, seed: int | None = None, n_parts: int | None = None, light: str | None = None) -> None:
+        """Build a new bin for ``seed`` (default: the configured seed) and let it settle; ``n_parts`` and
+        ``light`` replace the configured number of parts and light preset from now on."""
         seed = self.config.seed if seed is None else seed
+        changes = {k: v for k, v in (("n_parts", n_parts), ("light", light)) if v is not None}
+        if changes:
+            self.config = dataclasses.replace(self.config, **changes)
         self.seed = seed
         rng_scene, rng_light, self._rng_faults, self._rng_noise = (
             np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(4)
@@ -153,6 +160,13 @@ class SimCell:
     @property
     def workspace(self) -> WorkspaceLimits:
         return self._workspace
+
+    def describe(self) -> CellDescription:
+        """The cameras as configured (the simulator's own models: a real cell reports its calibration),
+        the tool, the bin and the tray."""
+        if self._description is None:
+            self._description = sim_description(self)
+        return self._description
 
     def capture(self, camera: str) -> Frame:
         """One frame as a real camera gives it: noise and injected faults included."""
@@ -466,3 +480,24 @@ def _load_part_types(specs: tuple[str, ...], cup_radius_m: float,
             key += "_"
         out[key] = geo
     return out
+
+
+def sim_description(cell: SimCell) -> CellDescription:
+    """The :class:`CellDescription` of a simulated cell: its configured cameras (fixed ones at their
+    pose, wrist ones on the tool), tool, bin and tray."""
+    mujoco.mj_forward(cell.model, cell.data)
+    T_base_tool = cell.motion.measured_tool_pose()
+    cameras = []
+    for name in cell.camera_names:
+        setup = cell.setups[name]
+        T_base_cam = cell.rig.T_world_camera(cell.data, name)
+        fixed = name == "overhead"
+        cameras.append(CameraModel(name, setup.intrinsics, "fixed" if fixed else "tool",
+                                   T_base_cam if fixed else invert_T(T_base_tool) @ T_base_cam,
+                                   setup.config.has_depth, setup.depth_intrinsics))
+    b = cell.config.bin
+    return CellDescription(
+        tuple(cameras), ToolDescription(cell.tool.kind, {k: v for k, v in cell.tool.identity().items()
+                                                         if isinstance(v, float)}),
+        BinRegion(b.center_xy_m, b.inner_size_m, b.floor_thickness_m, b.wall_height_m),
+        BinRegion(b.tray_center_xy_m, b.tray_inner_size_m, 0.01, b.tray_wall_height_m))
