@@ -1,4 +1,5 @@
-# binpick: `make demo` sets up and runs the main job; `make test` sets up and runs the tests.
+# binpick: `make demo` sets up and runs the main job; `make test` sets up, checks the import layers
+# (lint-imports, contracts in pyproject.toml) and runs the tests.
 # Both create .venv/ when it is missing and install every Python package pinned in requirements.lock.
 # The cell renders offscreen with Mesa through EGL; missing Debian packages are installed with apt-get.
 
@@ -36,6 +37,7 @@ demo: install
 	$(BIN)/binpick demo
 
 test: install
+	$(BIN)/lint-imports
 	$(BIN)/python -m pytest -n 2 -q
 
 bench: install

@@ -9,23 +9,19 @@ import pytest
 from binpick.bench.pose_hierarchy_bench import (
     PAPER,
     PoseHierarchyBenchConfig,
-    covered_by_others,
     expected_performance,
     headline,
-    hog_timings,
-    model_timings,
     scenario_picks,
     scenario_rates,
-    session_memory_mb,
-    stage_bin,
-    surface_samples,
 )
+from binpick.bench.pose_hierarchy_staging import covered_by_others, stage_bin, surface_samples
+from binpick.bench.pose_hierarchy_timings import hog_timings, model_timings, session_memory_mb
 from binpick.bench.pose_hierarchy_tables import markdown_tables, write_bench_report
 from binpick.cell.interface import Frame
 from binpick.cell.sim.cell import SimCell
 from binpick.cell.sim.config import SimCellConfig
 from binpick.geometry.camera import CameraIntrinsics
-from binpick.synth.pose_captures import DEFAULT_PART
+from binpick.collect.pose_config import DEFAULT_PART
 
 
 def test_eq_7_1_on_the_thesis_numbers_and_by_hand():
@@ -143,9 +139,9 @@ def untrained(tmp_path_factory):
 def test_timings_and_adaptors_on_untrained_models(untrained, tmp_path):
     from binpick.models.predictor import Predictor
     from binpick.perception.hog_detector import HogConfig, HogDetector, save_detector
+    from binpick.perception.occlusion_pairs import OCCLUSION_LABELS
     from binpick.perception.pose_estimate import PoseEstimator
     from binpick.recipes.pose_hierarchy import cnn_estimate, cnn_occlusion, hog_detect
-    from binpick.synth.pose_augment import OCCLUSION_LABELS
 
     t = model_timings(untrained, repeats=3, memory=False)
     assert set(t) == {"normal", "position", "occlusion"} and all(v["ms"] > 0 for v in t.values())
@@ -169,24 +165,24 @@ def test_timings_and_adaptors_on_untrained_models(untrained, tmp_path):
 def test_a_scenario_on_ground_truth_picks_and_scores_every_attempt():
     cfg = dataclasses.replace(PoseHierarchyBenchConfig(), episodes=1, parts_per_bin=2, perception="truth",
                               lights=("strong",))
-    cfg = dataclasses.replace(cfg, recipe=dataclasses.replace(cfg.recipe, max_attempts=3))
+    cfg = dataclasses.replace(cfg, recipe=dataclasses.replace(cfg.recipe, loop=dataclasses.replace(
+        cfg.recipe.loop, max_attempts=3)))
     s = scenario_picks(cfg, None, "horizontal", 0.0, seed=11)
     assert s["picked"] == 2 and s["rates"]["success_rate"] == 1.0, s["rates"]
-    recs = s["records"]
+    recs = [r for r in s["records"] if r["executed"]]
     assert all(r["occluded_at_selection"] is False and 1 <= r["aligning_iterations"] <= 10 for r in recs)
     assert s["rates"]["selection_success"] == 1.0 and s["aligning_iterations_mean"] is not None
 
 
-def test_recipe_is_registered_and_reports_an_upside_down_part_as_skipped():
-    from binpick.bench.pose_hierarchy_bench import TruthPerception
+def test_recipe_is_registered_and_leaves_an_upside_down_part_with_its_reason():
+    from binpick.bench.pose_hierarchy_staging import TruthPerception
+    from binpick.bench.truth_report import truth_outcome
     from binpick.cell.sim.staging import pose_part
+    from binpick.collect.pose_staging import resting_pose
     from binpick.geometry.transforms import rotation_about_axis
-    from binpick.recipes.pose_hierarchy import (
-        PoseHierarchyRecipeConfig,
-        run_pose_hierarchy,
-    )
+    from binpick.pipeline.loop import run_pipeline
+    from binpick.recipes.pose_hierarchy import PoseHierarchyRecipeConfig, build_pipeline
     from binpick.recipes.registry import get_recipe
-    from binpick.synth.pose_captures import resting_pose
 
     assert get_recipe("pose-hierarchy").default_parts == (DEFAULT_PART,)
     cell = SimCell(SimCellConfig(parts=(DEFAULT_PART,), n_parts=2, seed=5))
@@ -195,8 +191,12 @@ def test_recipe_is_registered_and_reports_an_upside_down_part_as_skipped():
     pose_part(cell, 1, resting_pose(verts, rotation_about_axis(np.array([1.0, 0, 0]), np.pi), (0.40, 0.0), floor))
     pose_part(cell, 2, resting_pose(verts, np.eye(3), (0.52, 0.05), floor))
     cell.wait(0.4)
-    cfg = PoseHierarchyRecipeConfig(max_attempts=3)
-    report = run_pose_hierarchy(cell, cell, None, cfg, **TruthPerception(cell).callables())
-    assert report.picked == 1 and report.attempts == 1 and report.records[0].aligning_iterations >= 1
-    assert list(report.skipped) == [1] and report.skipped[1].startswith("upside_down")
-    assert report.leftover[1].startswith("upside_down")
+    cfg = PoseHierarchyRecipeConfig()
+    cfg = dataclasses.replace(cfg, loop=dataclasses.replace(cfg.loop, max_attempts=3))
+    run = run_pipeline(cell, build_pipeline(cell, None, cfg, **TruthPerception(cell).callables()))
+    assert run.picked == 1 and run.attempts == 1
+    assert [r for r in run.records if r.success][0].metrics["align"]["aligning_iterations"] >= 1
+    upside = [r for r in run.records if r.reason.startswith("upside_down")]
+    assert upside and not upside[0].executed
+    out = truth_outcome(cell, run)
+    assert out["remaining"] == 1 and list(out["leftover"]) == ["1"]

@@ -8,7 +8,7 @@ def test_control_and_geometry_do_not_import_mujoco():
     code = (
         "import sys\n"
         "import binpick.cell.interface, binpick.cell.truth, binpick.cell.workspace\n"
-        "import binpick.control.oracle, binpick.control.suction_pick, binpick.control.pick_run\n"
+        "import binpick.bench.oracle, binpick.control.suction_pick, binpick.bench.episodes\n"
         "import binpick.geometry.camera, binpick.geometry.transforms, binpick.geometry.trajectory\n"
         "bad = [m for m in sys.modules if m == 'mujoco' or m.startswith('mujoco.') or m == 'mink']\n"
         "print(bad)\n"

@@ -5,9 +5,9 @@ import pytest
 
 from binpick.geometry.camera import CameraIntrinsics
 from binpick.geometry.transforms import make_T
+from binpick.perception.bin_roi import Roi
 from binpick.perception.pick_points import PickPointConfig, pick_targets
 from binpick.perception.watershed_instances import WatershedConfig
-from binpick.synth.bin_roi import Roi
 
 INTR = CameraIntrinsics(160, 120, 200.0, 200.0, 79.5, 59.5)
 # camera 1 m above the base origin looking straight down: x_cam = x_base, y_cam = -y_base, z_cam = -z_base

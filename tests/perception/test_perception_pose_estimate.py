@@ -65,7 +65,7 @@ def test_the_ray_frame_is_the_camera_frame_at_the_principal_point():
 
 def test_symmetry_averaging_maps_each_output_back():
     from binpick.perception.pose_estimate import _average_back
-    from binpick.synth.pose_augment import SYMMETRIES, transform_normal, transform_position
+    from binpick.perception.pose_symmetries import SYMMETRIES, transform_normal, transform_position
 
     n_true = np.array([0.3, -0.2, 0.93])
     p_true = np.array([25.0, 0.62, 0.41])  # k_d, x_bo / w, y_bo / h

@@ -1,21 +1,19 @@
-"""Recipe ``selfsup-grasp`` end to end on tiny budgets: eq (1) calibration, bin captures → Mask R-CNN,
-self-supervised attempts → grasp-angle network, cached; then a run in a fresh bin with the same JSON
-fields as the other recipes. The quality of the models is the bench's business, not this test's."""
+"""Recipe ``selfsup-grasp`` on tiny budgets: eq (1) calibration, bin captures → Mask R-CNN, self-supervised
+attempts → grasp-angle network, cached; the cache key needs the jaw; the bench's pose errors by hand. (The
+run through the Cell protocol alone: tests/recipes/test_recipes_protocol_only.py.)"""
 
-import dataclasses
-
+import numpy as np
 import pytest
 
 from binpick.bench.selfsup_grasp_bench import KnownGrasps, pose_errors, table_rows
-from binpick.cell.sim.cell import SimCell
-from binpick.recipes.selfsup_grasp import SelfSupGraspConfig, run_selfsup_grasp
+from binpick.cell.sim.config import SimCellConfig
+from binpick.collect.bin_captures import BinCaptureConfig
+from binpick.collect.grasp_config import GraspAttemptConfig
+from binpick.errors import ConfigError
 from binpick.recipes.selfsup_models import SelfSupOnboardingConfig, onboard_selfsup, selfsup_key
-from binpick.synth.bin_captures import BinCaptureConfig
-from binpick.synth.grasp_attempts import GraspAttemptConfig, jaw_cell_config
 from binpick.training.config import default_train_config
 from binpick.training.mask_rcnn_training import MaskRCNNTrainConfig
-
-import numpy as np
+from binpick.wiring.sim import JAW_PARTS, jaw_cell_config, sim_workcell
 
 TINY = SelfSupOnboardingConfig(
     bins=BinCaptureConfig(n_images=4, n_parts=(2, 3)),
@@ -25,28 +23,23 @@ TINY = SelfSupOnboardingConfig(
 
 
 @pytest.mark.slow
-def test_onboarding_is_cached_and_a_run_reports_every_field(tmp_path):
-    cell_cfg = jaw_cell_config()
-    models = onboard_selfsup(cell_cfg, TINY, root=tmp_path)
+def test_onboarding_is_cached(tmp_path):
+    work = sim_workcell(jaw_cell_config())
+    models = onboard_selfsup(work, TINY, JAW_PARTS, root=tmp_path)
     assert models.color_depth.is_file() and models.color_depth_map() is not None
     done = models.done
     assert done["attempts"]["attempts"] == 24 and set(done["metrics"]) == {"segmenter", "grasp"}
-    assert onboard_selfsup(cell_cfg, TINY, root=tmp_path).root == models.root  # cached: no work the second time
-    cfg = SelfSupGraspConfig(onboarding=TINY, n_patches=20, score_threshold=0.0, max_attempts=2, max_idle_cycles=2)
-    cell = SimCell(dataclasses.replace(cell_cfg, n_parts=2, seed=5))
-    report = run_selfsup_grasp(cell, cell, models, cfg)
-    assert report.attempts <= 2 and report.remaining + report.in_tray + report.lost >= 2 - report.picked
-    for rec in report.records:
-        assert rec.inference_s is not None and rec.inference_s > 0
+    assert models.empty_reference is not None and (models.empty_reference / "overhead.json").is_file()
+    said = []
+    again = onboard_selfsup(work, TINY, JAW_PARTS, say=said.append, root=tmp_path)
+    assert again.root == models.root and any("found in the cache" in m for m in said)  # no work the second time
 
 
 def test_key_needs_the_jaw():
-    from binpick.cell.sim.config import SimCellConfig
-    from binpick.errors import ConfigError
-
     with pytest.raises(ConfigError, match="tool.kind=jaw"):
-        selfsup_key(SimCellConfig(), TINY)
-    assert selfsup_key(jaw_cell_config(), TINY) != selfsup_key(jaw_cell_config(depth_size_px=None), TINY)
+        selfsup_key(sim_workcell(SimCellConfig(n_parts=0)), JAW_PARTS, TINY)
+    assert selfsup_key(sim_workcell(jaw_cell_config()), JAW_PARTS, TINY) != \
+        selfsup_key(sim_workcell(jaw_cell_config(depth_size_px=None)), JAW_PARTS, TINY)
 
 
 def test_pose_errors_and_table_rows_by_hand():

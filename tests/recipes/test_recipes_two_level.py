@@ -4,9 +4,8 @@ import json
 
 import pytest
 
-from binpick.control.two_level import TwoLevelConfig, TwoLevelController
 from binpick.errors import ConfigError
-from binpick.recipes.two_level import operating_threshold
+from binpick.recipes.two_level import operating_threshold, part_height
 
 
 def test_operating_cut_from_validation_then_from_the_loss_alpha(tmp_path):
@@ -17,6 +16,10 @@ def test_operating_cut_from_validation_then_from_the_loss_alpha(tmp_path):
     assert operating_threshold(tmp_path) == 0.9
 
 
-def test_the_controller_needs_its_working_plane():
+def test_the_working_plane_comes_from_the_photo_manifest(tmp_path):
+    (tmp_path / "manifest.json").write_text(json.dumps({"bin_floor_z_m": 0.01, "part_height_m": {"a": 0.035,
+                                                                                                 "b": 0.02}}))
+    assert part_height(tmp_path) == (0.01, 0.035)
+    (tmp_path / "manifest.json").write_text("{}")
     with pytest.raises(ConfigError, match="plane_z_m"):
-        TwoLevelController(None, lambda rgb: (0.5, 0.5), lambda rgb: rgb[..., 0], TwoLevelConfig())
+        part_height(tmp_path)

@@ -91,13 +91,13 @@ def test_synth_without_calibration_needs_the_explicit_flag(photos, tmp_path):
 
 def test_photos_give_the_parts_height_size_and_colour(photos):
     from binpick.perception.part_look import chromaticity
-    from binpick.recipes.two_level import working_plane_z
+    from binpick.recipes.two_level import part_height
     from binpick.synth.photo_folder import part_pixels, part_silhouette_areas_m2
 
     manifest = json.loads((photos / "manifest.json").read_text())
     assert manifest["part_height_m"] == pytest.approx({"cube": 0.04, "octagonal_prism": manifest["part_height_m"]
                                                       ["octagonal_prism"]}, abs=2e-3)  # contact settles parts ~1 mm in
-    assert working_plane_z(photos) == pytest.approx(manifest["bin_floor_z_m"] + max(manifest["part_height_m"].values()))
+    assert part_height(photos) == pytest.approx((manifest["bin_floor_z_m"], max(manifest["part_height_m"].values())))
     inputs = load_photo_folder(photos, 1, None)
     areas = part_silhouette_areas_m2(inputs)
     assert len(areas) == 2 and all(a > 0 for a in areas)
@@ -107,8 +107,8 @@ def test_photos_give_the_parts_height_size_and_colour(photos):
 
 def test_a_folder_without_part_heights_names_the_fix(tmp_path):
     from binpick.errors import ConfigError
-    from binpick.recipes.two_level import working_plane_z
+    from binpick.recipes.two_level import part_height
 
     (tmp_path / "manifest.json").write_text(json.dumps({"bin_floor_z_m": 0.01}))
     with pytest.raises(ConfigError, match="part_height_m.*controller.plane_z_m"):
-        working_plane_z(tmp_path)
+        part_height(tmp_path)

@@ -5,22 +5,17 @@ import math
 import numpy as np
 import pytest
 
-from binpick.errors import ConfigError, ImageError, UnknownNameError
 from binpick.geometry.camera import CameraIntrinsics, pixels_to_rays
 from binpick.perception.pose_labels import position_from_coefficients
-from binpick.synth.pose_augment import (
+from binpick.perception.pose_symmetries import (
     OCCLUSION_SYMMETRIES,
     SYMMETRIES,
     PatchSymmetry,
     apply_to_patch,
-    augment_occlusion_sample,
-    augment_pose_sample,
-    compose_symmetries,
-    invert_symmetry,
     transform_normal,
-    transform_occlusion_label,
     transform_position,
 )
+from binpick.synth.pose_augment import augment_occlusion_sample, augment_pose_sample
 
 N = 64  # the patch is the whole image of a camera whose principal point is its centre
 INTR = CameraIntrinsics(N, N, 200.0, 200.0, (N - 1) / 2, (N - 1) / 2)
@@ -69,25 +64,6 @@ def test_hand_worked_signs():
     np.testing.assert_array_equal(apply_to_patch(PatchSymmetry(2, True), base), base[::-1])  # upside down
 
 
-def test_group_properties():
-    rng = np.random.default_rng(0)
-    patch = rng.integers(0, 256, (6, 6, 3), dtype=np.uint8)
-    n, c = rng.normal(size=3), np.array([40.0, 3.0, 11.0])
-    assert len({apply_to_patch(g, patch).tobytes() for g in SYMMETRIES}) == 8
-    for g in SYMMETRIES:
-        gi = invert_symmetry(g)
-        assert compose_symmetries(g, gi) == compose_symmetries(gi, g) == PatchSymmetry()
-        np.testing.assert_array_equal(apply_to_patch(gi, apply_to_patch(g, patch)), patch)
-        for h in SYMMETRIES:
-            gh = compose_symmetries(g, h)
-            np.testing.assert_array_equal(apply_to_patch(gh, patch), apply_to_patch(g, apply_to_patch(h, patch)))
-            np.testing.assert_allclose(transform_normal(gh, n), transform_normal(g, transform_normal(h, n)))
-            np.testing.assert_allclose(transform_position(gh, c, 16),
-                                       transform_position(g, transform_position(h, c, 16), 16))
-    four = set(OCCLUSION_SYMMETRIES)
-    assert {compose_symmetries(g, h) for g in four for h in four} == four  # a subgroup
-
-
 def _two_discs(left_on_top: bool | None) -> np.ndarray:
     """32×32 patch: discs at u = 10 and u = 21; the top one is 200, the lower one 100 where visible."""
     jj, ii = np.meshgrid(np.arange(32), np.arange(32))
@@ -125,14 +101,3 @@ def test_occlusion_labels_follow_the_picture(left_on_top):
 
 def _swap(label: str) -> str:
     return {"left": "right", "right": "left"}[label]
-
-
-def test_errors():
-    with pytest.raises(ConfigError, match="vertical"):
-        transform_occlusion_label(PatchSymmetry(1, False), "left")
-    with pytest.raises(UnknownNameError, match="valid occlusion labels: left, right, same"):
-        transform_occlusion_label(PatchSymmetry(), "up")
-    with pytest.raises(ConfigError):
-        PatchSymmetry(4, False)
-    with pytest.raises(ImageError, match="square"):
-        apply_to_patch(PatchSymmetry(), np.zeros((4, 5)))

@@ -20,13 +20,13 @@ from binpick.perception.grasp_angles import (
     bin_to_angle,
 )
 from binpick.perception.grasp_scoring import choose_grasp, score_patches
+from binpick.perception.pose_symmetries import PatchSymmetry, apply_to_patch
 from binpick.synth.grasp_augment import (
     GRASP_SYMMETRIES,
     augment_grasp_sample,
     transform_grasp_angle,
     transform_grasp_bin,
 )
-from binpick.synth.pose_augment import PatchSymmetry, apply_to_patch
 from binpick.training import TrainConfig, default_train_config, train_model
 from binpick.training.data import read_index
 from binpick.training.grasp_task import (

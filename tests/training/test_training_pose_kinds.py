@@ -1,4 +1,5 @@
-"""Seed 001's kinds in the shared trainer: CLI smoke runs, the augment hook against pose_augment, metrics."""
+"""Seed 001's kinds in the shared trainer: CLI smoke runs, the augment hook against the patch symmetries, metrics,
+evaluation on a held-out dataset."""
 
 import dataclasses
 import json
@@ -13,14 +14,10 @@ from binpick.cli.main import app
 from binpick.errors import DatasetError
 from binpick.geometry.camera import CameraIntrinsics
 from binpick.models import Predictor
-from binpick.perception.pose_estimate import (
-    evaluate_occlusion_model,
-    evaluate_pose_models,
-    position_target,
-)
+from binpick.perception.occlusion_pairs import OCCLUSION_LABELS
+from binpick.perception.pose_estimate import position_target
 from binpick.perception.pose_labels import position_coefficients
-from binpick.synth.pose_augment import (
-    OCCLUSION_LABELS,
+from binpick.perception.pose_symmetries import (
     OCCLUSION_SYMMETRIES,
     SYMMETRIES,
     apply_to_patch,
@@ -29,6 +26,7 @@ from binpick.synth.pose_augment import (
     transform_position,
 )
 from binpick.training import TASKS, TrainConfig, train_model
+from binpick.training.pose_evaluation import evaluate_occlusion_model, evaluate_pose_models
 from binpick.training.pose_tasks import (
     augment_normal_batch,
     augment_occlusion_batch,
@@ -138,7 +136,7 @@ def _drawn(n, choices, seed):
     return torch.randint(choices, (n,), generator=torch.Generator().manual_seed(seed)).numpy()
 
 
-def test_normal_augmentation_equals_pose_augment_per_sample():
+def test_normal_augmentation_equals_the_symmetries_per_sample():
     x = _batch()
     y = torch.nn.functional.normalize(torch.randn(16, 3, generator=torch.Generator().manual_seed(3)), dim=1)
     xa, ya = augment_normal_batch(x, y, torch.Generator().manual_seed(7))
@@ -151,7 +149,7 @@ def test_normal_augmentation_equals_pose_augment_per_sample():
         np.testing.assert_allclose(ya[i].numpy(), transform_normal(g, y[i].numpy()), atol=1e-6)
 
 
-def test_position_augmentation_equals_pose_augment_per_sample():
+def test_position_augmentation_equals_the_symmetries_per_sample():
     x = _batch()
     rng = np.random.default_rng(4)
     side = 120.0
@@ -170,7 +168,7 @@ def test_position_augmentation_equals_pose_augment_per_sample():
         np.testing.assert_array_equal(ya[i, 3:].numpy(), y[i, 3:].numpy())
 
 
-def test_occlusion_augmentation_equals_pose_augment_per_sample():
+def test_occlusion_augmentation_equals_the_symmetries_per_sample():
     x = _batch(12)
     y = torch.tensor([0, 1, 2] * 4)
     xa, ya = augment_occlusion_batch(x, y, torch.Generator().manual_seed(2))

@@ -37,15 +37,14 @@ from binpick.control.jaw_grasp import closing_axis, plan_jaw_grasp
 from binpick.perception.grasp_angles import angle_difference_rad
 from binpick.perception.grasp_patches import sample_grasp_points
 from binpick.perception.grasp_pose import surface_point
-from binpick.recipes.onboarding import cache_root
-from binpick.recipes.selfsup_grasp import (
-    SelfSupGraspConfig,
-    SelfSupGrasper,
-    run_selfsup_grasp,
-)
+from binpick.bench.scorers import ClassScorer
+from binpick.collect.bin_captures import BinCaptureConfig, capture_bins
+from binpick.pipeline.cache import cache_root
+from binpick.recipes.registry import JAW_PARTS
+from binpick.recipes.selfsup_grasp import SelfSupGraspConfig, build_pipeline, grasp_sense
 from binpick.recipes.selfsup_models import onboard_selfsup
-from binpick.synth.bin_captures import BinCaptureConfig, capture_bins
-from binpick.synth.grasp_attempts import JAW_PARTS, jaw_cell_config
+from binpick.stages.grasp_instances import GraspInstances, instance_masks
+from binpick.wiring.sim import jaw_cell_config, sim_workcell
 
 __all__ = ["PAPER", "SelfSupGraspBenchConfig", "KnownGrasps", "known_good_grasps", "pose_errors",
            "table_rows", "run_selfsup_grasp_bench"]
@@ -109,7 +108,7 @@ class SelfSupGraspBenchConfig:
     def quick(cls) -> SelfSupGraspBenchConfig:
         """Small captures, short training, few scenes: within 15 minutes on the 2-core CPU."""
         from binpick.recipes.selfsup_models import SelfSupOnboardingConfig
-        from binpick.synth.grasp_attempts import GraspAttemptConfig
+        from binpick.collect.grasp_config import GraspAttemptConfig
         from binpick.training.config import default_train_config
         from binpick.training.mask_rcnn_training import MaskRCNNTrainConfig
 
@@ -117,7 +116,8 @@ class SelfSupGraspBenchConfig:
             bins=BinCaptureConfig(n_images=40, n_parts=(3, 10)), segmenter=MaskRCNNTrainConfig(epochs=6),
             attempts=GraspAttemptConfig(n_attempts=800), grasp=default_train_config("grasp", epochs=15))
         return cls(test_scenes=4, test_parts=5, truth_trials=30, table4_patches=(50, 200, 1000), pick_episodes=2,
-                   pick_parts=5, ap_bins=6, recipe=SelfSupGraspConfig(onboarding=onb, max_attempts=15))
+                   pick_parts=5, ap_bins=6, recipe=SelfSupGraspConfig(onboarding=onb, loop=dataclasses.replace(
+                       SelfSupGraspConfig().loop, max_attempts=15)))
 
 
 # ----------------------------------------------------------------------------- known-good grasps and errors
@@ -187,10 +187,10 @@ def table_rows(errors: list[tuple[float, float]], position_fail_mm: float, attit
 # ----------------------------------------------------------------------------- the bench
 
 
-def _targets(grasper: SelfSupGrasper, frame, ids: np.ndarray) -> list[tuple[int, np.ndarray]]:
+def _targets(grasper: GraspInstances, frame, ids: np.ndarray) -> list[tuple[int, np.ndarray]]:
     """``(true part id, segmented full-image mask)`` of each segmented instance that matches a true part
     at IoU ≥ 0.5."""
-    _, found = grasper.instances(frame)
+    found = instance_masks(grasper.segmenter, frame, grasper.bin, grasper.score_threshold, grasper.threads)
     out = []
     for mask, _inst in found:
         pids, counts = np.unique(ids[mask], return_counts=True)
@@ -204,12 +204,13 @@ def _targets(grasper: SelfSupGrasper, frame, ids: np.ndarray) -> list[tuple[int,
     return out
 
 
-def _grasp_of(grasper: SelfSupGrasper, frame, mask: np.ndarray, method: str, n: int, rng) -> tuple:
+def _grasp_of(grasper: GraspInstances, frame, mask: np.ndarray, method: str, n: int, rng) -> tuple:
     """The method's chosen ``(point_m, theta_rad, seconds)``; point None without depth."""
     from binpick.perception.grasp_scoring import choose_grasp
-    from binpick.recipes.selfsup_grasp import _box_xywh
 
-    region = {"image": None, "box": _box_xywh(mask), "contour": mask}[method]
+    ys, xs = np.nonzero(mask)
+    box = np.array([xs.min(), ys.min(), xs.max() - xs.min() + 1, ys.max() - ys.min() + 1], float)
+    region = {"image": None, "box": box, "contour": mask}[method]
     t0 = time.perf_counter()
     choice = choose_grasp(frame.rgb, region, method, n, rng, grasper.scorer)
     seconds = time.perf_counter() - t0
@@ -219,10 +220,9 @@ def _grasp_of(grasper: SelfSupGrasper, frame, mask: np.ndarray, method: str, n: 
 def evaluate_tables(cfg: SelfSupGraspBenchConfig, models, say: Say) -> dict[str, Any]:
     """Tables 3 and 4 on ``cfg.test_scenes`` held-out bins."""
     from binpick.cell.sim.cell import SimCell
-    from binpick.recipes.unet_watershed import cell_bin_geometry
 
     cell = SimCell(dataclasses.replace(jaw_cell_config(parts=cfg.parts), n_parts=cfg.test_parts))
-    grasper = SelfSupGrasper(cell, models, cfg.recipe, cell_bin_geometry(cell))
+    grasper = grasp_sense(cell, models, cfg.recipe).perceive_stage
     t3: dict[str, list] = {m: [] for m in METHOD_NUMBER}
     t4: dict[int, list] = {n: [] for n in cfg.table4_patches}
     t4_s: dict[int, list] = {n: [] for n in cfg.table4_patches}
@@ -284,12 +284,13 @@ def run_selfsup_grasp_bench(cfg: SelfSupGraspBenchConfig, say: Say = lambda _m: 
                             work_dir: Path | None = None, on_stage: Callable[[dict], None] | None = None) -> dict:
     """Every measurement of the module docstring; ``on_stage`` gets the partial result after each stage."""
     from binpick.models.storage import load_model
-    from binpick.perception.mask_ap import evaluate_mask_ap
+    from binpick.training.mask_ap_evaluation import evaluate_mask_ap
 
     t0 = time.perf_counter()
     stage = on_stage or (lambda _r: None)
     cell_cfg = jaw_cell_config(parts=cfg.parts)
-    models = onboard_selfsup(cell_cfg, cfg.recipe.onboarding, say)
+    work_cell = sim_workcell(cell_cfg)
+    models = onboard_selfsup(work_cell, cfg.recipe.onboarding, cfg.parts, say)
     done = models.done
     res: dict[str, Any] = {"paper": PAPER, "config": dataclasses.asdict(cfg), "models": str(models.root),
                            "train_seconds": done["train_seconds"], "attempts": done["attempts"],
@@ -297,7 +298,7 @@ def run_selfsup_grasp_bench(cfg: SelfSupGraspBenchConfig, say: Say = lambda _m: 
                                             "epochs_run": v.get("epochs_run")} for k, v in done["metrics"].items()}}
     work = Path(work_dir or cache_root() / "bench-selfsup-grasp")
     say(f"capturing {cfg.ap_bins} held-out bins for the mask AP")
-    ap_dir = capture_bins(work / f"ap-{cfg.ap_bins}-seed{cfg.seed}", cell_cfg,
+    ap_dir = capture_bins(work / f"ap-{cfg.ap_bins}-seed{cfg.seed}", work_cell,
                           dataclasses.replace(cfg.recipe.onboarding.bins, n_images=cfg.ap_bins, seed=100 + cfg.seed), say)
     res["ap"] = evaluate_mask_ap(load_model(models.segmenter), ap_dir)
     res["mask_ap"] = res["ap"]["segm_ap"]  # COCO mask AP@[.5:.95]; box AP and AP50/75 in "ap"
@@ -307,14 +308,14 @@ def run_selfsup_grasp_bench(cfg: SelfSupGraspBenchConfig, say: Say = lambda _m: 
     stage(res)
     say(f"picking: {cfg.pick_episodes} bins × {cfg.pick_parts} parts")
 
-    def policy(cell, on_attempt):
-        return run_selfsup_grasp(cell, cell, models, cfg.recipe, on_attempt)
-
-    picks = bench_picks(cfg.parts, cfg.pick_parts, cfg.pick_episodes, 4000 + cfg.seed, policy,
-                        prepare_cell=lambda c: jaw_cell_config(c, cfg.parts))
+    picks = bench_picks(cfg.parts, cfg.pick_parts, cfg.pick_episodes, 4000 + cfg.seed,
+                        lambda c: build_pipeline(c, models, cfg.recipe),
+                        prepare_cell=lambda c: jaw_cell_config(c, cfg.parts),
+                        observers=lambda c: [ClassScorer(c, models.class_of_part)])
     res["picks"] = {k: v for k, v in picks.items() if k != "records"}
     res["pick_records"] = picks["records"]
     res["grasp_success"] = picks.get("success_rate")
+    res["stop_reasons"] = {"bins": picks["episodes"], "by_reason": picks["stop_reasons"]}
     res["inference_s_200"] = (res["table4"].get(200) or {}).get("seconds")
     if cfg.cornell_dir:
         res["cornell"] = _score_cornell(cfg, models, say)

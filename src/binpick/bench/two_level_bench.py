@@ -29,8 +29,13 @@ from binpick.cell.sim.config import SimCellConfig
 from binpick.geometry.camera import project_points
 from binpick.geometry.transforms import R_TOOL_DOWN, invert_T, make_T, rotation_about_axis, transform_points
 from binpick.perception.blobs import find_blobs, nearest_blob
-from binpick.recipes.onboarding import ModelSet, OnboardingConfig, onboard
-from binpick.recipes.two_level import TwoLevelRecipeConfig, build_controller, part_centres
+from binpick.bench.scorers import TwoLevelScorer, part_centres
+from binpick.bench.stop_detection import StopBenchConfig, measure_stops
+from binpick.pipeline.avoid import AvoidList
+from binpick.pipeline.stages import StageContext
+from binpick.recipes.two_level import TwoLevelRecipeConfig, build_pipeline, build_stages
+from binpick.recipes.two_level_models import ModelSet, OnboardingConfig, onboard
+from binpick.wiring.sim import sim_workcell
 
 __all__ = ["TwoLevelBenchConfig", "CONDITIONS", "F1_CONDITIONS", "run_two_level_bench", "pixel_f1"]
 
@@ -73,10 +78,12 @@ class TwoLevelBenchConfig:
     other_variant_epochs: int | None = None  # locator epochs for the variants other than the recipe's (quick)
     onboarding: OnboardingConfig = field(default_factory=OnboardingConfig)
     recipe: TwoLevelRecipeConfig = field(default_factory=TwoLevelRecipeConfig)
+    stops: StopBenchConfig = field(default_factory=StopBenchConfig)  # bins run to the recipe's own stop
 
     @classmethod
     def quick(cls) -> TwoLevelBenchConfig:
-        return cls(table1_trials=6, f1_images=4, pick_episodes=2, pick_parts=6, other_variant_epochs=8)
+        return cls(table1_trials=6, f1_images=4, pick_episodes=2, pick_parts=6, other_variant_epochs=8,
+                   stops=StopBenchConfig(bins=6))
 
 
 def pixel_f1(pred: np.ndarray, truth: np.ndarray) -> float:
@@ -90,14 +97,19 @@ def run_two_level_bench(cfg: TwoLevelBenchConfig, say: Say = lambda _m: None) ->
     """Every experiment; the JSON the bars read (``table1``, ``position_error_mm``, ``f1``, ``picks``)."""
     t0 = time.perf_counter()
     base_cell = SimCellConfig(parts=(cfg.part,), n_parts=1, seed=cfg.seed)
-    models = {v: onboard(base_cell, _onboarding_for(cfg, v), say, locator_variant=v) for v in cfg.variants}
+    work = sim_workcell(base_cell)
+    models = {v: onboard(work, _onboarding_for(cfg, v), base_cell.parts, say, locator_variant=v)
+              for v in cfg.variants}
     say("table 1 and fig 9: first-level trials")
     table1, errors, cfn_errors = _table1(cfg, base_cell, models, say)
     say("fig 11: second-level F1")
     f1, f1_network = _f1(cfg, base_cell, models[cfg.onboarding.variant])
     say("§4.3: picking")
     picks = _picks(cfg, models[cfg.onboarding.variant], say)
-    return {
+    say(f"stop decisions: {cfg.stops.bins} bins run to the recipe's own stop")
+    recipe_models = models[cfg.onboarding.variant]
+    stops = measure_stops((cfg.part,), lambda c: build_pipeline(c, recipe_models, cfg.recipe), cfg.stops, say=say)
+    return {"stop_reasons": stops,
         "table1": table1, "position_error_mm": errors, "cfn_position_error_mm": cfn_errors, "f1": f1,
         "f1_network": f1_network, "picks": picks, "paper": PAPER,
         "config": dataclasses.asdict(cfg), "seconds": time.perf_counter() - t0,
@@ -118,17 +130,17 @@ def _table1(cfg: TwoLevelBenchConfig, base: SimCellConfig, models: dict[str, Mod
     errs = {v: {c: [] for c in CONDITIONS} for v in cfg.variants}  # (first level, CFN alone) |dx|, |dy| in mm
     for c_i, (cond, (light, cntm)) in enumerate(CONDITIONS.items()):
         cell = SimCell(dataclasses.replace(base, light=light, contamination=cntm, seed=cfg.seed + 100 * c_i))
-        controllers = {v: build_controller(cell, m, cfg.recipe) for v, m in models.items()}
+        stages = {v: build_stages(cell, m, cfg.recipe) for v, m in models.items()}
+        ctx = StageContext(cell, AvoidList(cfg.recipe.loop.avoid))
         rng = np.random.default_rng([cfg.seed, c_i])
         for trial in range(cfg.table1_trials):
             if trial:
                 cell.reset(cfg.seed + 100 * c_i + trial)
             _place_randomly(cell, rng)
             centre = next(iter(part_centres(cell).values()))
-            for v, ctl in controllers.items():
-                fix = ctl.first_level()
-                ok = fix is not None and ctl.move_above(np.r_[fix.point_base_m[:2], ctl.cfg.plane_z_m]) \
-                    and _in_both_wrist_views(cell)
+            for v, st in stages.items():
+                _, fix = st.first_level.still_fix(ctx)
+                ok = fix is not None and st.stereo.move_above(fix.point_base_m, ctx) and _in_both_wrist_views(cell)
                 hits[v][cond].append(bool(ok))
                 if fix is not None:
                     errs[v][cond].append(np.r_[np.abs(fix.point_base_m[:2] - centre),
@@ -173,8 +185,8 @@ def _f1(cfg: TwoLevelBenchConfig, base: SimCellConfig, models: ModelSet) -> tupl
     """Per Fig-11 condition: F1 of the silhouette the second level takes (the one nearest the tool axis,
     :func:`binpick.perception.stereo_part.locate_in_pair`'s choice) and F1 of the network's whole output."""
     cell = SimCell(dataclasses.replace(base, light="mixed", seed=cfg.seed + 7000))
-    ctl = build_controller(cell, models, cfg.recipe)
-    stereo = ctl.cfg.stereo
+    segment = build_stages(cell, models, cfg.recipe).stereo.segment
+    stereo = cfg.recipe.controller.stereo
     h = cfg.recipe.controller.standard_height_m
     scores: dict[str, list[tuple[float, float]]] = {c: [] for c in F1_CONDITIONS}
     rng = np.random.default_rng([cfg.seed, 7000])
@@ -192,7 +204,7 @@ def _f1(cfg: TwoLevelBenchConfig, base: SimCellConfig, models: ModelSet) -> tupl
             cell.move_tool(T_ok, 0.8)
             frame = cell.capture("wrist_left")
             truth = cell.render_truth("wrist_left")["instances"] > 0
-            prob = ctl.segment(frame.rgb)
+            prob = segment(frame.rgb)
             expected = project_points(transform_points(invert_T(frame.T_base_camera), top[None]), frame.intrinsics)[0]
             blob = nearest_blob(find_blobs(prob, stereo.threshold, stereo.min_area_px), expected)
             taken = blob.mask if blob is not None else np.zeros_like(truth)
@@ -217,13 +229,13 @@ def _viewpoint(point: np.ndarray, height_m: float, axis: str, angle_rad: float) 
 
 
 def _picks(cfg: TwoLevelBenchConfig, models: ModelSet, say: Say) -> dict:
-    from binpick.recipes.two_level import run_two_level
-
     s = bench_picks((cfg.part,), cfg.pick_parts, cfg.pick_episodes, cfg.seed,
-                    lambda cell, cb: run_two_level(cell, cell, models, cfg.recipe, cb), contamination=True)
+                    lambda cell: build_pipeline(cell, models, cfg.recipe), contamination=True,
+                    observers=lambda cell: [TwoLevelScorer(cell)])
     return {"attempts": s["attempts"], "picked": s["picked"], "success_rate": s["success_rate"],
             "iterations_mean": s["iterations_mean"], "iterations_max": s["iterations_max"],
             "first_level_s": s["first_level_s_mean"], "first_level_error_mm": s["first_level_error_mm_mean"],
             "cfn_error_mm": s["cfn_error_mm_mean"],
             "s_per_pick": s["wall_s_per_pick"], "sim_s_per_pick": s["sim_s_per_pick"],
-            "remaining": s["remaining"], "failure_reasons": s["failure_reasons"], "lights": s["lights"]}
+            "remaining": s["remaining"], "failure_reasons": s["failure_reasons"], "lights": s["lights"],
+            "stop_reasons": s["stop_reasons"]}

@@ -28,15 +28,19 @@ import numpy as np
 import torch
 
 from binpick.bench.recipe_picks import bench_picks
+from binpick.bench.scorers import UNetScorer
+from binpick.bench.stop_detection import StopBenchConfig, measure_stops
 from binpick.cell.sim.config import SimCellConfig
+from binpick.collect.bin_captures import capture_bins
 from binpick.models.predictor import Predictor
 from binpick.perception.instance_f1 import f1_score, match_instances
 from binpick.perception.networks import unet_classes
 from binpick.perception.watershed_instances import WatershedConfig, split_instances
-from binpick.recipes.onboarding import cache_root
+from binpick.collect.workcell import Workcell
+from binpick.pipeline.cache import cache_root
 from binpick.recipes.unet_models import UNetModel, onboard_unet
-from binpick.recipes.unet_watershed import UNetWatershedConfig, run_unet_watershed
-from binpick.synth.bin_captures import capture_bins
+from binpick.recipes.unet_watershed import UNetWatershedConfig, build_pipeline
+from binpick.wiring.sim import sim_workcell
 from binpick.training.data import read_index
 from binpick.training.tasks import segmenter_metrics
 
@@ -59,6 +63,7 @@ class UNetWatershedBenchConfig:
     pick_episodes: int = 9
     pick_parts: int = 12  # 9 × 12 = 108 attempts at least
     seed: int = 2000  # picking scenes are seeded from here
+    stops: StopBenchConfig = field(default_factory=StopBenchConfig)  # bins run to the recipe's own stop
     recipe: UNetWatershedConfig = field(default_factory=UNetWatershedConfig)
 
     @classmethod
@@ -70,7 +75,7 @@ class UNetWatershedBenchConfig:
 
         onb = UNetOnboardingConfig(train=default_train_config("unet", input_size=(288, 224)))
         return cls(train_sizes=(20, 74), other_size_steps=0.5, test_bins=8, pick_episodes=2, pick_parts=10,
-                   recipe=UNetWatershedConfig(onboarding=onb))
+                   stops=StopBenchConfig(bins=6), recipe=UNetWatershedConfig(onboarding=onb))
 
 
 def run_unet_watershed_bench(cfg: UNetWatershedBenchConfig, say: Say = lambda _m: None,
@@ -80,9 +85,10 @@ def run_unet_watershed_bench(cfg: UNetWatershedBenchConfig, say: Say = lambda _m
     t0 = time.perf_counter()
     cell_cfg = SimCellConfig(parts=cfg.parts)
     onb = cfg.recipe.onboarding
-    model = onboard_unet(cell_cfg, onb, say)
+    cell = sim_workcell(cell_cfg)
+    model = onboard_unet(cell, onb, cfg.parts, say)
     work = Path(work_dir or cache_root() / "bench-unet-watershed")
-    test = capture_bins(work / f"test-{cfg.test_bins}-seed{cfg.test_seed}", cell_cfg,
+    test = capture_bins(work / f"test-{cfg.test_bins}-seed{cfg.test_seed}", cell,
                         dataclasses.replace(onb.capture, n_images=cfg.test_bins, seed=cfg.test_seed), say)
     say(f"evaluating the recipe's U-Net ({onb.capture.n_images} training bins) on {cfg.test_bins} held-out bins")
     main_eval = evaluate_on_bins(model.model, test, cfg.recipe.watershed, cfg.min_gt_area_px)
@@ -97,11 +103,16 @@ def run_unet_watershed_bench(cfg: UNetWatershedBenchConfig, say: Say = lambda _m
     stage(res)
     say(f"picking: {cfg.pick_episodes} bins × {cfg.pick_parts} parts")
     picks = bench_picks(cfg.parts, cfg.pick_parts, cfg.pick_episodes, cfg.seed,
-                        lambda cell, cb: run_unet_watershed(cell, cell, model, cfg.recipe, cb))
+                        lambda c: build_pipeline(c, model, cfg.recipe),
+                        observers=lambda c: [UNetScorer(c, model.class_of_part, cfg.recipe.points)])
     res.update(pick_point_error_mm=picks["pick_point_error_mm_mean"], success_rate=picks["success_rate"],
                class_accuracy=picks["class_accuracy"], picks={k: v for k, v in picks.items() if k != "records"})
     stage(res)
-    res["by_train_size"] = _by_train_size(cfg, cell_cfg, model, test, work, say)
+    say(f"stop decisions: {cfg.stops.bins} bins run to the recipe's own stop")
+    res["stop_reasons"] = measure_stops(cfg.parts, lambda c: build_pipeline(c, model, cfg.recipe), cfg.stops,
+                                        say=say)
+    stage(res)
+    res["by_train_size"] = _by_train_size(cfg, cell, model, test, work, say)
     res["seconds"] = time.perf_counter() - t0
     return res
 
@@ -130,7 +141,7 @@ def evaluate_on_bins(model_dir: Path, bins_dir: Path, wcfg: WatershedConfig, min
             "instance_f1": float(np.mean([r["f1"] for r in rows])), "images": rows}
 
 
-def _by_train_size(cfg: UNetWatershedBenchConfig, cell_cfg: SimCellConfig, model: UNetModel, test: Path,
+def _by_train_size(cfg: UNetWatershedBenchConfig, cell: Workcell, model: UNetModel, test: Path,
                    work: Path, say: Say) -> dict:
     """``{n: {miou, instance_f1, …}}``: U-Nets trained on the first n captured bins, same steps each."""
     from binpick.atomic_io import write_json_atomic
@@ -146,7 +157,7 @@ def _by_train_size(cfg: UNetWatershedBenchConfig, cell_cfg: SimCellConfig, model
         else:
             if pool is None:
                 top = max(cfg.train_sizes)
-                pool = capture_bins(work / f"train-{top}-seed{onb.capture.seed}", cell_cfg,
+                pool = capture_bins(work / f"train-{top}-seed{onb.capture.seed}", cell,
                                     dataclasses.replace(onb.capture, n_images=top), say)
             epochs = max(1, round(onb.train.epochs * cfg.other_size_steps * n_recipe / n))
             model_dir = work / f"unet-{n}-e{epochs}"

@@ -320,6 +320,8 @@ def find_rectangle_depth(depth_m: np.ndarray, near_m: float, far_m: float) -> np
 class _TargetCell(Protocol):
     def capture(self, camera: str): ...
     def show_board(self, T_world_board: np.ndarray | None) -> None: ...
+    @property
+    def board_size_m(self) -> tuple[float, float]: ...  # read only when ``size_m`` is None
 
 
 def _fits(corners_camera: np.ndarray, intr: CameraIntrinsics, distort: bool) -> bool:
@@ -387,7 +389,8 @@ def calibrate_color_depth(cell: _TargetCell, camera: str = "overhead", n_measure
     and the robot out of the view (at home). The board is put away at the end.
 
     Args:
-        cell: a :class:`~binpick.cell.sim.cell.SimCell` (anything with ``capture`` and ``show_board``).
+        cell: a :class:`~binpick.cell.sim.cell.SimCell` (anything with ``capture``, ``show_board`` and, for
+            ``size_m=None``, ``board_size_m``).
         camera: an RGB-D camera with a separate depth sensor (``depth_size_px``); a depth image registered
             to the colour pixels needs no map (ConfigError).
         n_measurements: placements (the paper measures 10 times).
@@ -403,11 +406,6 @@ def calibrate_color_depth(cell: _TargetCell, camera: str = "overhead", n_measure
     """
     if n_measurements < 2:
         raise ConfigError(f"n_measurements must be >= 2, got {n_measurements}")
-    if size_m is None:
-        from binpick.cell.sim.board import BoardSpec
-
-        spec = BoardSpec()
-        size_m = (spec.size_m[0] + 2 * spec.margin_m, spec.size_m[1] + 2 * spec.margin_m)
     from binpick.cell.interface import depth_intrinsics
 
     cell.show_board(None)
@@ -419,6 +417,8 @@ def calibrate_color_depth(cell: _TargetCell, camera: str = "overhead", n_measure
     if depth_intr is frame.intrinsics:
         raise ConfigError(f"camera {camera!r} has no separate depth sensor: its depth is registered to the colour "
                           f"pixels and needs no map; give it one with --set cameras.{camera}.depth_size_px=[512,424]")
+    if size_m is None:
+        size_m = tuple(cell.board_size_m)
     color = color_intrinsics or frame.intrinsics
     valid = frame.depth_m[np.isfinite(frame.depth_m) & (frame.depth_m > 0)]
     background = float(np.percentile(valid, 5)) if valid.size else 10.0

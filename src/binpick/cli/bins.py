@@ -26,12 +26,13 @@ def capture(
     """Drop parts into seeded bins, capture the overhead RGB-D crop and label it from the cell's instances."""
     ensure_offscreen_gl()
     from binpick.cell.sim.config import SimCellConfig
+    from binpick.collect.bin_captures import BinCaptureConfig, capture_bins
     from binpick.config_override import apply_overrides
-    from binpick.synth.bin_captures import BinCaptureConfig, capture_bins
+    from binpick.wiring.sim import sim_workcell
 
     cfg = apply_overrides(BinCaptureConfig(n_images=images, seed=seed), list(overrides or []))
     cell_cfg = SimCellConfig(parts=tuple(part or ("cuboid", "octagonal_prism")))
-    capture_bins(out, cell_cfg, cfg, lambda m: console.print(f"[cyan]{m}"),
+    capture_bins(out, sim_workcell(cell_cfg), cfg, lambda m: console.print(f"[cyan]{m}"),
                  progress=lambda i, n: console.print(f"captured {i}/{n}") if i % 10 == 0 or i == n else None)
     results.print(f"{images} bins → {out}; train with `binpick train unet --data {out} --out MODEL`")
 

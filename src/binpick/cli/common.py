@@ -83,7 +83,7 @@ def oracle_config(cfg):
     """The oracle's settings for cell ``cfg``: parts go to that cell's tray (set with --set bin.tray_center_xy_m)."""
     import dataclasses
 
-    from binpick.control.oracle import OracleConfig
+    from binpick.bench.oracle import OracleConfig
 
     oracle = OracleConfig()
     return dataclasses.replace(oracle, pick=dataclasses.replace(oracle.pick, place_xy_m=cfg.bin.tray_center_xy_m))

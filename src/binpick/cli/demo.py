@@ -7,6 +7,7 @@ table here and ``runs/<time>/report.html``.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from datetime import datetime
 from pathlib import Path
@@ -31,14 +32,15 @@ def demo(
     """Onboard a part from photos, train both networks, and empty a bin with the two-level recipe."""
     ensure_offscreen_gl()
     from binpick.atomic_io import write_json_atomic
+    from binpick.bench.recipe_picks import run_bins, summarise
+    from binpick.bench.scorers import TwoLevelScorer
     from binpick.cell.sim.cell import SimCell
     from binpick.cell.sim.config import SimCellConfig
-    from binpick.control.pick_run import run_episodes
-    from binpick.recipes.onboarding import onboard
     from binpick.recipes.overlays import two_level_overlays
     from binpick.recipes.report import write_report
-    from binpick.recipes.summary import recipe_summary
-    from binpick.recipes.two_level import TwoLevelRecipeConfig, build_controller, run_two_level
+    from binpick.recipes.two_level import TwoLevelRecipeConfig, build_pipeline, build_stages
+    from binpick.recipes.two_level_models import onboard
+    from binpick.wiring.sim import sim_workcell
 
     out = out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
     cfg = SimCellConfig(parts=(part,), n_parts=parts, seed=seed, light=light)
@@ -48,27 +50,29 @@ def demo(
                   f"light '{light}', seed {seed}")
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    models = onboard(cfg, recipe.onboarding, lambda m: console.print(f"[cyan]step:[/] {m}"))
+    models = onboard(sim_workcell(cfg), recipe.onboarding, cfg.parts, lambda m: console.print(f"[cyan]step:[/] {m}"))
     timings["onboarding (photos, calibration, synthesis, training)"] = time.perf_counter() - t0
 
     t1 = time.perf_counter()
     console.print("[cyan]step:[/] dropping the bin and imaging what the networks see")
-    overlays = two_level_overlays(build_controller(SimCell(cfg), models, recipe))
+    preview = SimCell(cfg)
+    overlays = two_level_overlays(preview, build_stages(preview, models, recipe))
     console.print(f"[cyan]step:[/] picking {parts} parts")
-    result = run_episodes(lambda s: SimCell(cfg), [seed], None, parts,
-                          {"recipe": "two-level", "cell": cfg.to_dict(), "recipe_config": recipe},
-                          lambda cell, on_attempt: run_two_level(cell, cell, models, recipe, on_attempt))
-    result = recipe_summary(result)
+    eps = run_bins(lambda s: SimCell(dataclasses.replace(cfg, seed=s)), [seed],
+                   lambda cell: build_pipeline(cell, models, recipe), lambda cell: [TwoLevelScorer(cell)])
+    s = summarise(eps)
+    result = {"recipe": "two-level", "config": {"cell": cfg.to_dict(), "recipe_config": dataclasses.asdict(recipe)},
+              "summary": s, **s, "stop_reason": eps[0]["stop_reason"], "stop_detail": eps[0]["stop_detail"],
+              "records": eps[0]["records"], "episodes": eps}
     timings["picking"] = time.perf_counter() - t1
     write_json_atomic(out / "pick.json", result)
     report = write_report(out, models, result, overlays, timings)
     _print_table(result)
-    s = result["summary"]
     results.print(
         f"picked {s['picked']}/{s['attempts']} ({percent(s['success_rate'])}), left in bin {s['remaining']}, "
-        f"iterations mean {s['iterations_mean']}, first-level error {s['first_level_error_mm_mean']} mm, "
-        f"{s['wall_s_per_pick']:.2f} s wall per pick, total {time.perf_counter() - t0:.0f} s\n"
-        f"report: {report}")
+        f"stopped: {result['stop_reason']}, iterations mean {s['iterations_mean']}, first-level error "
+        f"{s['first_level_error_mm_mean']} mm, {s['wall_s_per_pick']:.2f} s wall per pick, total "
+        f"{time.perf_counter() - t0:.0f} s\nreport: {report}")
 
 
 def _print_table(result: dict) -> None:
@@ -77,7 +81,9 @@ def _print_table(result: dict) -> None:
                       ("1st-level error mm", "right"), ("sim s", "right")):
         table.add_column(col, justify=just)
     for r in result["records"]:
+        if not r["executed"]:
+            continue
         err = r.get("first_level_error_mm")
-        table.add_row(str(r["attempt"]), f"{r['part_name']} #{r['part_id']}", r["reason"][:50],
+        table.add_row(str(r["attempt"]), f"{r.get('part_name', '?')} #{r.get('part_id')}", r["reason"][:50],
                       str(r.get("iterations")), "-" if err is None else f"{err:.1f}", f"{r['sim_s']:.1f}")
     results.print(table)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Annotated
 
@@ -14,7 +15,8 @@ from binpick.cli.common import (ContaminationOpt, LightOpt, PartOpt, PartsOpt, S
 @friendly_errors
 def run(
     json_out: Annotated[Path, typer.Option("--json", help="Where to write the run's JSON report.")],
-    recipe: Annotated[str, typer.Option("--recipe", help="Recipe: two-level, unet-watershed, pose-hierarchy, selfsup-grasp.")] = "two-level",
+    recipe: Annotated[str, typer.Option("--recipe", help="Recipe: two-level, unet-watershed, pose-hierarchy, "
+                                                         "selfsup-grasp, watershed-stereo.")] = "two-level",
     parts: PartsOpt = 12,
     part: PartOpt = None,
     light: LightOpt = "strong",
@@ -26,30 +28,32 @@ def run(
     overrides: Annotated[list[str] | None, typer.Option(
         "--set", help="Override a recipe config field, e.g. --set controller.max_iterations=5.")] = None,
 ) -> None:
-    """Onboard the part if needed (photos → synthesis → training, cached), then pick until the bin is empty."""
+    """Onboard the part if needed (cached), then pick until the recipe decides the bin is empty."""
     ensure_offscreen_gl()
-    from binpick.cli.common import sim_cell_factory
-    from binpick.control.pick_run import run_episodes
+    from binpick.atomic_io import write_json_atomic
+    from binpick.bench.recipe_picks import run_bins, summarise
+    from binpick.bench.scorers import scorers_for
+    from binpick.cell.sim.cell import SimCell
     from binpick.recipes.registry import get_recipe
-    from binpick.recipes.summary import recipe_summary
+    from binpick.wiring.sim import recipe_cell_config, sim_workcell
 
     entry = get_recipe(recipe)
-    # Default parts: the recipe's (the cuboid for most: the bracket's hollow side defeats
-    # centroid-based suction, see the README's limits).
     cfg = cell_config(parts, part or list(entry.default_parts), light, seed, contamination, cell_overrides,
-                      entry.prepare_cell)
-    policy, recipe_cfg, models = entry.make_policy(cfg, overrides, lambda m: console.print(f"[cyan]{m}"))
-    record = {"recipe": recipe, "cell": cfg.to_dict(), "recipe_config": recipe_cfg, "models": str(models.root)}
-    result = run_episodes(sim_cell_factory(cfg), list(range(seed, seed + episodes)), None, cfg.n_parts,
-                          record, policy)
-    result = recipe_summary(result)
-    from binpick.atomic_io import write_json_atomic
-
+                      lambda c: recipe_cell_config(c, entry.needs.tool_kind, entry.needs.overhead_depth_px))
+    recipe_cfg = entry.config(overrides)
+    models = entry.onboard(sim_workcell(cfg), recipe_cfg, cfg.parts, lambda m: console.print(f"[cyan]{m}"))
+    eps = run_bins(lambda s: SimCell(dataclasses.replace(cfg, seed=s)), list(range(seed, seed + episodes)),
+                   lambda cell: entry.build(cell, models, recipe_cfg),
+                   lambda cell: scorers_for(recipe, cell, models, recipe_cfg))
+    s = summarise(eps)
+    result = {"recipe": recipe, "config": {"cell": cfg.to_dict(), "recipe_config": dataclasses.asdict(recipe_cfg)},
+              "models": str(getattr(models, "root", "")), "summary": s, **s,
+              "stop_reason": eps[-1]["stop_reason"], "stop_detail": eps[-1]["stop_detail"], "episodes": eps}
     write_json_atomic(json_out, result)
-    s = result["summary"]
     results.print(
         f"[bold]{recipe}[/]: picked {s['picked']}/{s['attempts']} attempts ({percent(s['success_rate'])}), "
-        f"remaining {s['remaining']}, {_recipe_line(s)}{s['wall_s_per_pick']:.2f} s wall per pick → {json_out}")
+        f"remaining {s['remaining']}, stopped: {result['stop_reason']} ({result['stop_detail']}); "
+        f"{_recipe_line(s)}{s['wall_s_per_pick']:.2f} s wall per pick → {json_out}")
 
 
 def _recipe_line(s: dict) -> str:

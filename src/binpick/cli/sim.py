@@ -47,7 +47,7 @@ def pick(
         raise UnknownNameError("policy", policy, POLICIES)
     ensure_offscreen_gl()
     from binpick.cli.common import oracle_config, sim_cell_factory
-    from binpick.control.pick_run import run_oracle_episodes
+    from binpick.bench.episodes import run_oracle_episodes
 
     cfg = cell_config(parts, part, light, seed, contamination, overrides)
     result = run_oracle_episodes(sim_cell_factory(cfg), list(range(seed, seed + episodes)), json_out,

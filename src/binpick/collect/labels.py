@@ -24,6 +24,11 @@ class LabelSource(Protocol):
         (``"in_bin"``, ``"in_tray"``, ``"lost"``, ``"pending"``)."""
         ...
 
+    def part_types(self) -> tuple[str, ...]:
+        """The names (``PartState.name``) of the part types scenes are made of, in the configured order:
+        the object classes of labelled data (class ``k + 1`` is the ``k``-th), whichever appear in a scene."""
+        ...
+
     def part_vertices(self, part_id: int) -> np.ndarray:
         """``(N, 3)`` the part's mesh vertices in its own frame, metres."""
         ...

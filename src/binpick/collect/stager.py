@@ -12,6 +12,7 @@ Frames and units: base frame, metres; poses ``(4, 4)`` homogeneous transforms.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -26,6 +27,19 @@ class Stager(Protocol):
     @property
     def light_presets(self) -> tuple[str, ...]:
         """The light names :meth:`set_light` takes."""
+        ...
+
+    @property
+    def board_size_m(self) -> tuple[float, float]:
+        """``(x, y)`` outline of the calibration board's white backing plate that :meth:`show_board` holds,
+        metres (the rectangle of the colour-depth calibration)."""
+        ...
+
+    def identity(self) -> dict[str, object]:
+        """Plain, JSON-able data of what the staged scenes are built from, as the stager was made (the
+        simulator: its cell config: part types, cameras, bin, tool, physics); :meth:`new_bin`'s arguments
+        do not change it. Collected data records it and fingerprints its folder with it, so that a resumed
+        capture of another cell is refused."""
         ...
 
     def new_bin(self, seed: int, n_parts: int | None = None, light: str | None = None) -> None:
@@ -62,8 +76,9 @@ class Stager(Protocol):
         """Put the scene back to a snapshot exactly (suction off, jaws open)."""
         ...
 
-    def set_light(self, preset: str, seed: int) -> None:
-        """Light the scene with ``preset`` (one of :attr:`light_presets`), its random parts drawn from ``seed``."""
+    def set_light(self, preset: str, seed: int | Sequence[int]) -> None:
+        """Light the scene with ``preset`` (one of :attr:`light_presets`), its random parts drawn from ``seed``
+        (an int or a sequence of ints: the entropy of a :class:`numpy.random.SeedSequence`)."""
         ...
 
     def reseed_noise(self, seed: int) -> None:

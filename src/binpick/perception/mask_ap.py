@@ -1,18 +1,18 @@
-"""COCO-style box and mask AP of an instance-segmentation model on held-out bin captures (seed 003 Table 1).
+"""COCO-style box and mask AP of an instance-segmentation model's predictions (seed 003 Table 1).
 
 The paper reports COCO's AP@[.5:.95], AP50 and AP75 for boxes and masks; this
-computes the same numbers with pycocotools' ``COCOeval`` on captures from
-``binpick bins capture`` (or ``binpick bins import``), whose instance-id images
-give the ground truth: one instance per part id with at least ``min_pixels``
-visible pixels, its class from the label line's ``instance_class``.
+computes the same numbers with pycocotools' ``COCOeval``. The ground truth comes
+from instance-id images (as bin captures store them): one instance per part id
+with at least ``min_pixels`` visible pixels, its class from the capture's
+part id → class map.
 
 * :func:`instances_from_ids`: an instance-id image → :class:`InstanceTargets`
   (the training targets too);
-* :func:`load_instance_captures`: a capture folder → images and targets at the
-  working resolution;
 * :func:`predict_instances`: a model and an RGB image → :class:`Instance` list;
-* :func:`coco_ap`: targets and predictions → the six AP numbers;
-* :func:`evaluate_mask_ap`: all of it for a model and a capture folder.
+* :func:`coco_ap`: targets and predictions → the six AP numbers.
+
+A capture folder is read and scored by :mod:`binpick.training.instance_captures`
+and :mod:`binpick.training.mask_ap_evaluation`.
 """
 
 from __future__ import annotations
@@ -21,19 +21,17 @@ import contextlib
 import io
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
 
-import cv2
 import numpy as np
 
-from binpick.errors import DatasetError, ImageError
+from binpick.errors import ImageError
 
 if TYPE_CHECKING:
     from torch import nn
 
-__all__ = ["AP_KEYS", "Instance", "InstanceTargets", "coco_ap", "evaluate_mask_ap", "instances_from_ids",
-           "load_instance_captures", "predict_instances"]
+__all__ = ["AP_KEYS", "MIN_PIXELS", "Instance", "InstanceTargets", "coco_ap", "instances_from_ids",
+           "predict_instances"]
 
 AP_KEYS = ("bbox_ap", "bbox_ap50", "bbox_ap75", "segm_ap", "segm_ap50", "segm_ap75")
 MIN_PIXELS = 16  # visible pixels an instance needs to count (at the working resolution)
@@ -92,35 +90,6 @@ def instances_from_ids(ids: np.ndarray, instance_class: dict[int, int],
     masks = ids[None] == np.asarray(keep, ids.dtype).reshape(-1, 1, 1)
     labels = np.asarray([instance_class[i] for i in keep], np.int64)
     return InstanceTargets(masks, _boxes_of(masks), labels)
-
-
-def load_instance_captures(data_dir: Path, size: tuple[int, int], min_pixels: int = MIN_PIXELS,
-                           max_samples: int | None = None) -> tuple[np.ndarray, list[InstanceTargets], dict]:
-    """Images and ground truth of a bin-capture folder at ``size = (w, h)``.
-
-    Images are resized with INTER_AREA (as the predictor does), instance ids with nearest
-    neighbour; ``min_pixels`` applies at ``size``.
-
-    Returns:
-        ``(images (N, h, w, 3) uint8 RGB, targets, manifest)``.
-
-    Raises:
-        DatasetError: not a complete capture folder, or one without instance images.
-    """
-    from binpick.models.predictor import resize_mask
-    from binpick.training.data import load_images, read_index
-
-    index = read_index(data_dir, max_samples)
-    if "instances" not in index.labels[0] or "instance_class" not in index.labels[0]:
-        raise DatasetError(f"{data_dir} has no instance images: capture bins with `binpick bins capture`")
-    targets = []
-    for label in index.labels:
-        ids = cv2.imread(str(index.root / label["instances"]), cv2.IMREAD_UNCHANGED)
-        if ids is None:
-            raise DatasetError(f"cannot read {index.root / label['instances']}: capture the bins again")
-        classes = {int(k): int(v) for k, v in label["instance_class"].items()}
-        targets.append(instances_from_ids(resize_mask(ids, size), classes, min_pixels))
-    return load_images(index, size), targets, index.manifest
 
 
 def predict_instances(model: nn.Module, rgb: np.ndarray, score_threshold: float = 0.5,
@@ -235,19 +204,3 @@ def coco_ap(targets: Sequence[InstanceTargets], predictions: Sequence[Sequence[I
         ap, ap50, ap75 = _evaluate(gt, _detections(predictions, iou_type), iou_type)
         out.update({f"{iou_type}_ap": ap, f"{iou_type}_ap50": ap50, f"{iou_type}_ap75": ap75})
     return out
-
-
-def evaluate_mask_ap(model: nn.Module, data_dir: Path, size: tuple[int, int] | None = None,
-                     min_pixels: int = MIN_PIXELS, max_samples: int | None = None) -> dict[str, Any]:
-    """COCO AP of ``model`` on the capture folder ``data_dir``, at ``size = (w, h)``.
-
-    ``size`` defaults to the model's working size ``(max_size, min_size)`` (320×256 for the
-    default ``mask_rcnn``). Returns :func:`coco_ap`'s numbers plus ``n_images`` and ``n_instances``.
-    """
-    if size is None:
-        size = (int(model.config["max_size"]), int(model.config["min_size"]))
-    images, targets, manifest = load_instance_captures(data_dir, size, min_pixels, max_samples)
-    predictions = [predict_instances(model, im, score_threshold=0.0) for im in images]
-    n_classes = int(manifest.get("n_object_classes", 0)) or None
-    return {**coco_ap(targets, predictions, n_classes), "n_images": len(images),
-            "n_instances": int(sum(len(t) for t in targets))}

@@ -1,4 +1,5 @@
-"""Seed 001 §4.3: which detections are close (eq 4.21), and the patch between two of them.
+"""Seed 001 §4.3: which detections are close (eq 4.21), the patch between two of them, and the
+occlusion CNN's classes for that patch (eq 4.22, :data:`OCCLUSION_LABELS`).
 
 Boxes are ``(x, y, w, h)`` pixels with the meaning and pixel-centre convention of
 :mod:`binpick.perception.pose_labels` (``cv2.Rect``-like; centre ``(x - 0.5 + w/2, y - 0.5 + h/2)``).
@@ -15,7 +16,10 @@ import numpy as np
 from binpick.errors import ImageError
 from binpick.perception.pose_labels import as_box, box_center_px
 
-__all__ = ["close_pairs", "pair_patch"]
+__all__ = ["OCCLUSION_LABELS", "close_pairs", "pair_patch"]
+
+OCCLUSION_LABELS = ("left", "right", "same")
+"""Occlusion classes (eq 4.22): the object on the left / the right lies on top, or neither."""
 
 
 def close_pairs(boxes: np.ndarray | Sequence[Sequence[float]], factor: float = 1.4) -> list[tuple[int, int]]:

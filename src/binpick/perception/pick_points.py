@@ -11,13 +11,13 @@ from binpick.errors import ConfigError, UnknownNameError
 from binpick.geometry.camera import CameraIntrinsics
 from binpick.geometry.depth import normal_image, point_at, smooth_xyz, surface_normal, xyz_image
 from binpick.geometry.transforms import transform_points
+from binpick.perception.bin_roi import Roi, crop_padded
 from binpick.perception.watershed_instances import (
     Instance,
     WatershedConfig,
     interior_point,
     split_instances,
 )
-from binpick.synth.bin_roi import Roi, crop_padded
 
 __all__ = ["CropGeometry", "PickPointConfig", "PickTarget", "pick_targets", "region_pick_point"]
 

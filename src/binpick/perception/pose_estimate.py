@@ -22,7 +22,7 @@ Network outputs
   is known from the box, so ``n_camera = R_camera_ray · n_ray`` is exact, and
   in it a rotation of the patch about its centre is a roll about the ray,
   which is what the 8-fold augmentation's label rule assumes
-  (:mod:`binpick.synth.pose_augment`). The datasets keep the eq 4.6
+  (:mod:`binpick.perception.pose_symmetries`). The datasets keep the eq 4.6
   camera-frame label; the training loader turns it.
 * Position CNN: ``(k_d, x_bo / w_b, y_bo / h_b)`` — ``k_d = d · w_b`` in m·px
   (eq 4.19) as in the thesis, but the box-frame pixel of the part origin
@@ -49,7 +49,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from binpick.errors import DatasetError, ImageError
+from binpick.errors import ImageError
 from binpick.geometry.camera import CameraIntrinsics
 from binpick.geometry.transforms import _check_T
 from binpick.perception.pose_labels import as_box, position_from_coefficients
@@ -61,8 +61,6 @@ __all__ = [
     "coefficients_from_target",
     "crop_box_patch",
     "estimate_pose",
-    "evaluate_occlusion_model",
-    "evaluate_pose_models",
     "intrinsics_from_label",
     "normal_angle_deg",
     "position_target",
@@ -237,11 +235,11 @@ class PoseEstimator:
 
         With ``tta`` each patch also goes through the networks turned and mirrored by the eight
         symmetries the training augmentation used, each output is mapped back by the inverse label
-        transform (:mod:`binpick.synth.pose_augment`) and the eight are averaged (normals as unit
+        transform (:mod:`binpick.perception.pose_symmetries`) and the eight are averaged (normals as unit
         vectors): the estimate no longer depends on how the detector's box happened to frame the
         part, which alone moved single estimates by several degrees from one aligning view to the next.
         """
-        from binpick.synth.pose_augment import SYMMETRIES, apply_to_patch
+        from binpick.perception.pose_symmetries import SYMMETRIES, apply_to_patch
 
         groups = SYMMETRIES if self.tta else SYMMETRIES[:1]
         batch = [apply_to_patch(g, p) for g in groups for p in patches]
@@ -264,7 +262,7 @@ class PoseEstimator:
 
 def _average_back(groups, normals: np.ndarray, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(G, N, 3)`` outputs on transformed patches → ``(N, 3)`` each, mapped back and averaged."""
-    from binpick.synth.pose_augment import invert_symmetry, transform_normal, transform_position
+    from binpick.perception.pose_symmetries import invert_symmetry, transform_normal, transform_position
 
     n_acc, p_acc = np.zeros(normals.shape[1:]), np.zeros(positions.shape[1:])
     for g, n_g, p_g in zip(groups, normals, positions):
@@ -280,97 +278,3 @@ def intrinsics_from_label(label: dict[str, Any]) -> CameraIntrinsics:
     """The :class:`CameraIntrinsics` stored in a pose-capture label line."""
     d = label["intrinsics"]
     return CameraIntrinsics(d["width"], d["height"], d["fx"], d["fy"], d["cx"], d["cy"], tuple(d["dist"]))
-
-
-def _stats(values: np.ndarray, tolerance: float, unit: str) -> dict[str, float]:
-    v = np.asarray(values, np.float64)
-    return {f"mean_{unit}": float(v.mean()), f"median_{unit}": float(np.median(v)),
-            f"p95_{unit}": float(np.percentile(v, 95)), f"max_{unit}": float(v.max()),
-            f"within_{tolerance:g}{unit}": float(np.mean(v <= tolerance))}
-
-
-def evaluate_pose_models(normal_dir: Path, position_dir: Path, data_dir: Path,
-                         indices: Sequence[int] | np.ndarray | None = None, threads: int = 1,
-                         normal_tolerance_deg: float = 7.0, position_tolerance_mm: float = 6.0,
-                         tta: bool = True) -> dict[str, Any]:
-    """Normal error (degrees) and position error (millimetres) of the two CNNs on a pose dataset.
-
-    Each sample's stored patch goes through both networks, the outputs through
-    :func:`estimate_pose` with the sample's box, intrinsics and camera pose, and
-    the result is compared with the truth the capture logged: the normal and the
-    part origin in the camera frame, and both in the base frame (the same
-    magnitudes: the camera-to-base transform is rigid, so base-frame errors are
-    reported only as a check).
-
-    Args:
-        normal_dir, position_dir: trained model folders (``binpick train normal|position``).
-        data_dir: a pose dataset (:func:`binpick.synth.pose_captures.capture_pose_dataset`), ideally
-            captured with another seed than the training data.
-        indices: samples to use (e.g. the trainer's validation split); None = all.
-        normal_tolerance_deg, position_tolerance_mm: the grip tolerance (thesis §3: ±7°, ±6 mm)
-            for the ``within_…`` shares.
-        tta: average over the eight patch symmetries (:meth:`PoseEstimator.predict_patches`).
-
-    Returns:
-        ``{"n", "normal": {mean_deg, median_deg, p95_deg, max_deg, within_7deg},
-        "position": {mean_mm, …, within_6mm}, "depth": {…mm}, "lateral": {…mm},
-        "base_frame": {"normal_mean_deg", "position_mean_mm"}, "ms_per_patch"}``.
-    """
-    import time
-
-    from binpick.training.data import load_images, read_index
-
-    index = read_index(Path(data_dir))
-    labels = list(index.labels)
-    if "normal" not in labels[0] or "position" not in labels[0]:
-        raise DatasetError(f"{data_dir} is not a pose dataset (no normal/position labels): capture one with "
-                           "binpick.synth.pose_captures.capture_pose_dataset")
-    est = PoseEstimator.load(normal_dir, position_dir, threads=threads, tta=tta)
-    sel = np.arange(len(labels)) if indices is None else np.asarray(indices, dtype=np.int64)
-    patches = load_images(index, (est.patch_px, est.patch_px))[sel]
-    t0 = time.perf_counter()
-    normals, positions = est.predict_patches(patches)
-    ms = 1e3 * (time.perf_counter() - t0) / max(len(sel), 1)
-    ang, ang_base, err, err_base, depth, lateral = [], [], [], [], [], []
-    for k, i in enumerate(sel):
-        lb = labels[int(i)]
-        T = np.asarray(lb["T_base_camera"], np.float64)
-        e = estimate_pose(normals[k], positions[k], lb["box_px"], intrinsics_from_label(lb), T)
-        n_true, p_true = np.asarray(lb["normal"]), np.asarray(lb["p_camera_m"])
-        ang.append(normal_angle_deg(e.normal_camera, n_true)[0])
-        ang_base.append(normal_angle_deg(e.normal_base, T[:3, :3] @ n_true)[0])
-        d = 1e3 * (e.p_camera_m - p_true)
-        err.append(np.linalg.norm(d))
-        err_base.append(1e3 * np.linalg.norm(e.p_base_m - (T[:3, :3] @ p_true + T[:3, 3])))
-        depth.append(abs(d[2]))
-        lateral.append(np.hypot(d[0], d[1]))
-    return {"n": len(sel), "normal": _stats(np.array(ang), normal_tolerance_deg, "deg"),
-            "position": _stats(np.array(err), position_tolerance_mm, "mm"),
-            "depth": _stats(np.array(depth), position_tolerance_mm, "mm"),
-            "lateral": _stats(np.array(lateral), position_tolerance_mm, "mm"),
-            "base_frame": {"normal_mean_deg": float(np.mean(ang_base)), "position_mean_mm": float(np.mean(err_base))},
-            "ms_per_patch": ms}
-
-
-def evaluate_occlusion_model(model_dir: Path, data_dir: Path, indices: Sequence[int] | np.ndarray | None = None,
-                             threads: int = 1) -> dict[str, Any]:
-    """Accuracy and confusion matrix (rows truth, columns prediction, order left/right/same) of the
-    occlusion CNN on an occlusion dataset (:func:`binpick.synth.scan_captures.capture_occlusion_dataset`)."""
-    from binpick.models.predictor import Predictor
-    from binpick.synth.pose_augment import OCCLUSION_LABELS
-    from binpick.training.data import load_images, read_index
-
-    index = read_index(Path(data_dir))
-    if "occlusion" not in index.labels[0]:
-        raise DatasetError(f"{data_dir} is not an occlusion dataset (no occlusion labels): capture one with "
-                           "binpick.synth.scan_captures.capture_occlusion_dataset")
-    pred = Predictor.load(Path(model_dir), threads=threads)
-    sel = np.arange(len(index.labels)) if indices is None else np.asarray(indices, dtype=np.int64)
-    size = pred.input_size or (32, 32)
-    probs = pred(pred.prepare(list(load_images(index, size)[sel])))
-    truth = np.array([OCCLUSION_LABELS.index(index.labels[int(i)]["occlusion"]) for i in sel])
-    guess = probs.argmax(axis=1)
-    confusion = np.zeros((3, 3), dtype=np.int64)
-    np.add.at(confusion, (truth, guess), 1)
-    return {"n": len(sel), "accuracy": float(np.mean(truth == guess)), "labels": list(OCCLUSION_LABELS),
-            "confusion": confusion.tolist()}

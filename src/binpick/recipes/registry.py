@@ -1,84 +1,113 @@
-"""Recipe names → how to run them in the cell (one entry per published system, plus ours later)."""
+"""Recipe names → how to onboard them and the pipeline they run (one entry per published system, and
+compositions of their stages)."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
+from binpick.cell.interface import Cell
+from binpick.collect.workcell import Workcell
+from binpick.config_override import apply_overrides
 from binpick.errors import UnknownNameError
-from binpick.synth.grasp_attempts import JAW_PARTS, jaw_cell_config
-from binpick.synth.pose_captures import DEFAULT_PART
+from binpick.pipeline.pipeline import Pipeline
 
-__all__ = ["RECIPES", "get_recipe", "RecipeEntry"]
+__all__ = ["RECIPES", "get_recipe", "RecipeEntry", "CellNeeds", "JAW_PARTS", "POSE_PART"]
+
+Say = Callable[[str], None]
+JAW_PARTS: tuple[str, ...] = ("shaver_handle", "tin_can", "soap_bar")  # seed 003's: handle, can, soap
+POSE_PART = "octagonal_prism"  # seed 001 learns one rotationally symmetric part
+
+
+@dataclass(frozen=True)
+class CellNeeds:
+    """What a recipe needs of the cell: its tool, and a separate depth sensor (``(width, height)``) on the
+    overhead camera, as seed 003's Kinect has."""
+
+    tool_kind: str = "suction"
+    overhead_depth_px: tuple[int, int] | None = None
 
 
 @dataclass(frozen=True)
 class RecipeEntry:
+    """One recipe.
+
+    Attributes:
+        config_type: its configuration dataclass (``--set`` overrides apply to it).
+        onboard: ``(workcell, config, parts, say) → models`` (cached).
+        build: ``(cell, models, config) → Pipeline``.
+        default_parts: what a run puts in the bin when no part is named.
+        needs: the cell it needs.
+    """
+
     name: str
     seed_paper: str
     summary: str
-    make_policy: Callable  # (cell config, overrides, say) → Policy for binpick.control.pick_run.run_episodes
-    default_parts: tuple[str, ...] = ("cuboid",)  # what `binpick run` puts in the bin without --part
-    # the recipe's cell: its tool and sensors, applied before the --cell overrides (None: the default cell)
-    prepare_cell: Callable | None = None
+    config_type: type
+    onboard: Callable[[Workcell, Any, tuple[str, ...], Say], Any]
+    build: Callable[[Cell, Any, Any], Pipeline]
+    default_parts: tuple[str, ...] = ("cuboid",)
+    needs: CellNeeds = CellNeeds()
+
+    def config(self, overrides: list[str] | None = None) -> Any:
+        """The recipe's configuration with ``key=value`` overrides applied."""
+        return apply_overrides(self.config_type(), list(overrides or []))
 
 
-def _two_level(cell_cfg, overrides, say):
-    from binpick.config_override import apply_overrides
-    from binpick.recipes.onboarding import onboard
-    from binpick.recipes.two_level import TwoLevelRecipeConfig, run_two_level
+def _two_level() -> dict:
+    from binpick.recipes.two_level import TwoLevelRecipeConfig, build_pipeline
+    from binpick.recipes.two_level_models import onboard
 
-    cfg = apply_overrides(TwoLevelRecipeConfig(), list(overrides or []))
-    models = onboard(cell_cfg, cfg.onboarding, say)
-    return (lambda cell, on_attempt: run_two_level(cell, cell, models, cfg, on_attempt)), cfg, models
+    return {"config_type": TwoLevelRecipeConfig, "build": build_pipeline,
+            "onboard": lambda w, c, parts, say: onboard(w, c.onboarding, parts, say)}
 
 
-def _unet_watershed(cell_cfg, overrides, say):
-    from binpick.config_override import apply_overrides
+def _unet_watershed() -> dict:
     from binpick.recipes.unet_models import onboard_unet
-    from binpick.recipes.unet_watershed import UNetWatershedConfig, run_unet_watershed
+    from binpick.recipes.unet_watershed import UNetWatershedConfig, build_pipeline
 
-    cfg = apply_overrides(UNetWatershedConfig(), list(overrides or []))
-    model = onboard_unet(cell_cfg, cfg.onboarding, say)
-    return (lambda cell, on_attempt: run_unet_watershed(cell, cell, model, cfg, on_attempt)), cfg, model
-
-
-def _pose_hierarchy(cell_cfg, overrides, say):
-    from binpick.config_override import apply_overrides
-    from binpick.recipes.pose_hierarchy import (
-        PoseHierarchyRecipeConfig,
-        onboard_pose_hierarchy,
-        run_pose_hierarchy,
-    )
-
-    cfg = apply_overrides(PoseHierarchyRecipeConfig(), list(overrides or []))
-    models = onboard_pose_hierarchy(cell_cfg, cfg.onboarding, say)
-    return (lambda cell, on_attempt: run_pose_hierarchy(cell, cell, models, cfg, on_attempt)), cfg, models
+    return {"config_type": UNetWatershedConfig, "build": build_pipeline,
+            "onboard": lambda w, c, parts, say: onboard_unet(w, c.onboarding, parts, say)}
 
 
-def _selfsup_grasp(cell_cfg, overrides, say):
-    from binpick.config_override import apply_overrides
-    from binpick.recipes.selfsup_grasp import SelfSupGraspConfig, run_selfsup_grasp
+def _pose_hierarchy() -> dict:
+    from binpick.recipes.pose_hierarchy import PoseHierarchyRecipeConfig, build_pipeline
+    from binpick.recipes.pose_hierarchy_models import onboard_pose_hierarchy
+
+    return {"config_type": PoseHierarchyRecipeConfig, "build": build_pipeline,
+            "onboard": lambda w, c, parts, say: onboard_pose_hierarchy(w, c.onboarding, parts, say)}
+
+
+def _selfsup_grasp() -> dict:
+    from binpick.recipes.selfsup_grasp import SelfSupGraspConfig, build_pipeline
     from binpick.recipes.selfsup_models import onboard_selfsup
 
-    cfg = apply_overrides(SelfSupGraspConfig(), list(overrides or []))
-    models = onboard_selfsup(cell_cfg, cfg.onboarding, say)
-    return (lambda cell, on_attempt: run_selfsup_grasp(cell, cell, models, cfg, on_attempt)), cfg, models
+    return {"config_type": SelfSupGraspConfig, "build": build_pipeline,
+            "onboard": lambda w, c, parts, say: onboard_selfsup(w, c.onboarding, parts, say)}
+
+
+def _watershed_stereo() -> dict:
+    from binpick.recipes.watershed_stereo import WatershedStereoConfig, build_pipeline, onboard
+
+    return {"config_type": WatershedStereoConfig, "build": build_pipeline, "onboard": onboard}
 
 
 RECIPES: dict[str, RecipeEntry] = {
     "two-level": RecipeEntry("two-level", "000", "CFN locator on the overhead image, U-Net on the wrist pair, "
-                             "stereo servo, suction", _two_level),
+                             "stereo servo, suction", **_two_level()),
     "unet-watershed": RecipeEntry("unet-watershed", "002", "5-class U-Net on the overhead RGB-D image, distance "
                                   "transform + watershed instances, pick point from depth, suction, sort by class",
-                                  _unet_watershed, default_parts=("cuboid", "octagonal_prism")),
+                                  default_parts=("cuboid", "octagonal_prism"), **_unet_watershed()),
     "pose-hierarchy": RecipeEntry("pose-hierarchy", "001", "HOG detector and pose CNNs on the wrist_center camera, "
                                   "occlusion CNN on close pairs, select / pick / align hierarchy, suction",
-                                  _pose_hierarchy, default_parts=(DEFAULT_PART,)),
+                                  default_parts=(POSE_PART,), **_pose_hierarchy()),
     "selfsup-grasp": RecipeEntry("selfsup-grasp", "003", "Mask R-CNN instances on the overhead RGB-D image, "
                                  "self-supervised grasp-angle patches inside the contour, parallel jaws",
-                                 _selfsup_grasp, default_parts=JAW_PARTS,
-                                 prepare_cell=lambda c: jaw_cell_config(c, c.parts)),
+                                 default_parts=JAW_PARTS, needs=CellNeeds("jaw", (320, 240)), **_selfsup_grasp()),
+    "watershed-stereo": RecipeEntry("watershed-stereo", "002+000", "seed 002's watershed instances on the "
+                                    "overhead RGB-D image, each refined by seed 000's wrist stereo look, suction",
+                                    default_parts=("cuboid", "octagonal_prism"), **_watershed_stereo()),
 }
 
 

@@ -84,7 +84,7 @@ def _synth_samples(data: Path, level: int, assets: Path, n: int = 3) -> list[str
 
 
 def _pick_table(records: list[dict]) -> str:
-    cols = ["attempt", "part_name", "reason", "iterations", "relocations", "first_level_error_mm", "tilt_deg",
+    cols = ["attempt", "part_name", "reason", "iterations", "looks", "first_level_error_mm", "tilt_deg",
             "sim_s", "wall_s"]
     head = "".join(f"<th>{c}</th>" for c in cols)
     rows = []

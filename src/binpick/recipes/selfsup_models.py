@@ -1,42 +1,42 @@
 """Models of recipe ``selfsup-grasp`` (seed 003): Mask R-CNN from labelled bin captures, the grasp-angle
 network from the cell's own grasp attempts; cached by configuration.
 
-Onboarding, every step resumable, ``done.json`` last:
+Onboarding, every step resumable, each a cached step of :mod:`binpick.pipeline.cache`:
 
 0. eq (1) of the overhead camera's colour and depth sensors, measured the paper's way over the empty
-   bin (:func:`binpick.calibration.color_depth.calibrate_color_depth`) when its depth has a sensor of
+   bin (:func:`binpick.collect.color_depth_views.calibrate_color_depth`) when its depth has a sensor of
    its own;
-1. bin captures of the jaw cell's parts (:func:`binpick.synth.bin_captures.capture_bins`: overhead
-   RGB-D crops of the bin with instance ids) → Mask R-CNN
-   (:func:`binpick.training.mask_rcnn_training.train_mask_rcnn`);
-2. self-supervised grasp attempts (:func:`binpick.synth.grasp_attempts.capture_grasp_attempts`) → the
-   grasp-angle network (``binpick train grasp``, the shared trainer).
+1. bin captures of the parts (:func:`binpick.collect.bin_captures.capture_bins`: overhead RGB-D crops of
+   the bin with instance ids) → Mask R-CNN (:func:`binpick.training.mask_rcnn_training.train_mask_rcnn`);
+2. self-supervised grasp attempts (:func:`binpick.collect.grasp_attempts.capture_grasp_attempts`) → the
+   grasp-angle network (``binpick train grasp``, the shared trainer);
+3. the cell's empty-bin reference.
 
-The cache key is a digest of the parts, the cameras, the bin, the tool and every configuration below.
+The key is a digest of the cell's description (cameras, tool, bin), the parts and every configuration below.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from binpick import __version__
-from binpick.atomic_io import write_json_atomic
-from binpick.cell.sim.config import SimCellConfig
+from binpick.collect.bin_captures import BinCaptureConfig
+from binpick.collect.grasp_config import GraspAttemptConfig
+from binpick.collect.workcell import Workcell
 from binpick.errors import ConfigError
-from binpick.recipes.onboarding import cache_root, every, part_identity
-from binpick.synth.bin_captures import BinCaptureConfig
-from binpick.synth.grasp_attempts import GraspAttemptConfig
+from binpick.pipeline.cache import cached_step, part_identity
+from binpick.recipes.empty_reference import onboard_empty_reference
+from binpick.recipes.two_level_models import every
 from binpick.training.config import TrainConfig, default_train_config
 from binpick.training.mask_rcnn_training import MaskRCNNTrainConfig
 
 __all__ = ["SelfSupOnboardingConfig", "SelfSupModels", "selfsup_key", "onboard_selfsup"]
 
 Say = Callable[[str], None]
+SCOPE = "selfsup-grasp"
 
 
 @dataclass(frozen=True)
@@ -54,6 +54,7 @@ class SelfSupModels:
     """The onboarded folders of one part set."""
 
     root: Path
+    empty_reference: Path | None = None
 
     @property
     def bins(self) -> Path:
@@ -92,64 +93,72 @@ class SelfSupModels:
         """Object class (1, 2, …) of each part type, as the segmenter learnt them."""
         return dict(json.loads((self.bins / "manifest.json").read_text())["classes_by_part"])
 
+    @property
+    def class_names(self) -> tuple[str, ...]:
+        by_id = {v: k for k, v in self.class_of_part.items()}
+        return tuple(by_id[i] for i in sorted(by_id))
 
-def selfsup_key(cell_cfg: SimCellConfig, cfg: SelfSupOnboardingConfig) -> str:
-    """Hex digest of what the captures and the models depend on."""
-    if cell_cfg.tool.kind != "jaw":
+
+def selfsup_key(work: Workcell, parts: tuple[str, ...], cfg: SelfSupOnboardingConfig) -> dict:
+    """What the captures and the models depend on; ConfigError when the cell's tool is not the jaw."""
+    desc = work.cell.describe()
+    if desc.tool.kind != "jaw":
         raise ConfigError(f"recipe selfsup-grasp grasps with the parallel-jaw tool, the cell has "
-                          f"{cell_cfg.tool.kind!r}: --set tool.kind=jaw (binpick run sets it for this recipe)")
-    cell = cell_cfg.to_dict()
-    record = {"version": __version__, "parts": [part_identity(p) for p in cell_cfg.parts],
-              "cameras": cell["cameras"], "bin": cell["bin"], "tool": cell_cfg.tool.identity(),
-              "onboarding": dataclasses.asdict(cfg)}
-    return hashlib.sha256(json.dumps(record, sort_keys=True, default=str).encode()).hexdigest()[:16]
+                          f"{desc.tool.kind!r}: give the cell the jaw gripper (tool.kind=jaw)")
+    return {"cell": desc.identity(), "parts": [part_identity(p) for p in parts],
+            "onboarding": dataclasses.asdict(cfg)}
 
 
-def _calibrate_color_depth(models: SelfSupModels, cell_cfg: SimCellConfig, say: Say) -> None:
+def _calibrate_color_depth(models: SelfSupModels, work: Workcell, say: Say) -> None:
     """Eq (1) over the empty bin, if the overhead camera has a depth sensor of its own."""
-    from binpick.calibration.color_depth import calibrate_color_depth, save_color_depth_calibration
-    from binpick.cell.sim.cell import SimCell
+    from binpick.calibration.color_depth import save_color_depth_calibration
+    from binpick.collect.color_depth_views import calibrate_color_depth
 
-    overhead = next(c for c in cell_cfg.cameras if c.name == "overhead")
-    if models.color_depth.is_file() or overhead.depth_size_px is None:
+    overhead = work.cell.describe().camera("overhead")
+    if models.color_depth.is_file() or overhead.depth_intrinsics is None:
         return
-    say(f"calibrating the overhead colour → depth map (eq 1) over the empty bin: "
-        f"{overhead.width}×{overhead.height} colour, {overhead.depth_size_px[0]}×{overhead.depth_size_px[1]} depth")
-    cal = calibrate_color_depth(SimCell(dataclasses.replace(cell_cfg, n_parts=0)))
+    d, c = overhead.depth_intrinsics, overhead.intrinsics
+    say(f"calibrating the overhead colour → depth map (eq 1) over the empty bin: {c.width}×{c.height} colour, "
+        f"{d.width}×{d.height} depth")
+    cal = calibrate_color_depth(work.cell, work.need_stager("the colour → depth calibration"))  # over an empty bin
     save_color_depth_calibration(models.color_depth, cal)
     say(f"  l = ({cal.cmap.l_x:.4f}, {cal.cmap.l_y:.4f}), b = ({cal.cmap.b_x:.2f}, {cal.cmap.b_y:.2f}) px")
 
 
-def onboard_selfsup(cell_cfg: SimCellConfig, cfg: SelfSupOnboardingConfig, say: Say = lambda _m: None,
-                    root: Path | None = None) -> SelfSupModels:
-    """Both models of ``cell_cfg.parts``: from the cache, or captured and trained now (resumable)."""
-    from binpick.synth.bin_captures import capture_bins
-    from binpick.synth.grasp_attempts import capture_grasp_attempts
-    from binpick.training.mask_rcnn_training import train_mask_rcnn
-    from binpick.training.trainer import train_model
+def onboard_selfsup(work: Workcell, cfg: SelfSupOnboardingConfig, parts: tuple[str, ...],
+                    say: Say = lambda _m: None, root: Path | None = None,
+                    empty_reference: bool = True) -> SelfSupModels:
+    """Both models of ``parts``: from the cache, or captured and trained now (resumable)."""
+    names = ", ".join(Path(p).name for p in parts)
 
-    models = SelfSupModels(Path(root or cache_root()) / "selfsup-grasp" / selfsup_key(cell_cfg, cfg))
-    names = ", ".join(Path(p).name for p in cell_cfg.parts)
-    if (models.root / "done.json").is_file():
-        say(f"selfsup-grasp models for {names} found in the cache ({models.root})")
-        return models
-    say(f"no selfsup-grasp models for {names} yet: onboarding into {models.root}")
-    clean = dataclasses.replace(cell_cfg, faults=type(cell_cfg.faults)())
-    _calibrate_color_depth(models, clean, say)
-    say(f"capturing {cfg.bins.n_images} labelled bins for the instance segmentation")
-    capture_bins(models.bins, clean, cfg.bins, say, progress=every(20, lambda i, n: say(f"  bins {i}/{n}")))
-    say(f"training Mask R-CNN ({cfg.segmenter.epochs} epochs at {cfg.segmenter.input_size[0]}×"
-        f"{cfg.segmenter.input_size[1]})")
-    seg = train_mask_rcnn(models.bins, models.segmenter, cfg.segmenter, progress=True)
-    say(f"collecting {cfg.attempts.n_attempts} self-supervised grasp attempts")
-    capture_grasp_attempts(models.attempts, cfg.attempts, clean, say,
-                           progress=every(250, lambda i, n: say(f"  attempts {i}/{n}")))
-    say(f"training the grasp-angle network ({cfg.grasp.epochs} epochs)")
-    grasp = train_model("grasp", models.attempts, models.grasp, cfg.grasp, progress=True)
-    attempts = json.loads((models.attempts / "manifest.json").read_text())
-    write_json_atomic(models.root / "done.json", {
-        "parts": list(cell_cfg.parts), "onboarding": dataclasses.asdict(cfg),
-        "metrics": {"segmenter": seg, "grasp": grasp},
-        "attempts": {k: attempts[k] for k in ("attempts", "n_samples", "successes", "skipped")},
-        "train_seconds": {"segmenter": seg.get("train_seconds"), "grasp": grasp.get("train_seconds")}})
-    return models
+    def build(folder: Path) -> None:
+        from binpick.collect.bin_captures import capture_bins
+        from binpick.collect.grasp_attempts import capture_grasp_attempts
+        from binpick.training.mask_rcnn_training import train_mask_rcnn
+        from binpick.training.trainer import train_model
+
+        models = SelfSupModels(folder)
+        say(f"no selfsup-grasp models for {names} yet: onboarding into {folder}")
+        _calibrate_color_depth(models, work, say)
+        say(f"capturing {cfg.bins.n_images} labelled bins for the instance segmentation")
+        capture_bins(models.bins, work, cfg.bins, say, progress=every(20, lambda i, n: say(f"  bins {i}/{n}")))
+        say(f"training Mask R-CNN ({cfg.segmenter.epochs} epochs at {cfg.segmenter.input_size[0]}×"
+            f"{cfg.segmenter.input_size[1]})")
+        seg = train_mask_rcnn(models.bins, models.segmenter, cfg.segmenter, progress=True)
+        say(f"collecting {cfg.attempts.n_attempts} self-supervised grasp attempts")
+        capture_grasp_attempts(models.attempts, work, cfg.attempts, say,
+                               progress=every(250, lambda i, n: say(f"  attempts {i}/{n}")))
+        say(f"training the grasp-angle network ({cfg.grasp.epochs} epochs)")
+        grasp = train_model("grasp", models.attempts, models.grasp, cfg.grasp, progress=True)
+        attempts = json.loads((models.attempts / "manifest.json").read_text())
+        from binpick.atomic_io import write_json_atomic
+
+        write_json_atomic(folder / "done.json", {
+            "parts": list(parts), "onboarding": dataclasses.asdict(cfg),
+            "metrics": {"segmenter": seg, "grasp": grasp},
+            "attempts": {k: attempts[k] for k in ("attempts", "n_samples", "successes", "skipped")},
+            "train_seconds": {"segmenter": seg.get("train_seconds"), "grasp": grasp.get("train_seconds")}})
+
+    folder = cached_step(SCOPE, "models", selfsup_key(work, parts, cfg), build, say, root,
+                         verify=("segmenter/*", "grasp/*", "*.json"), what=f"selfsup-grasp models of {names}")
+    return SelfSupModels(folder, onboard_empty_reference(work, say, root) if empty_reference else None)

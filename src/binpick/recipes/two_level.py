@@ -1,33 +1,42 @@
-"""Recipe ``two-level`` (seed 000): CFN on the overhead image, U-Net on the wrist pair, stereo servo."""
+"""Recipe ``two-level`` (seed 000): CFN on the overhead image, U-Net on the wrist pair, stereo servo.
+
+As stages: :class:`~binpick.stages.overhead_fix.FirstLevel` (sense) →
+:class:`~binpick.stages.stereo_servo.StereoServo` (refine) →
+:class:`~binpick.stages.suction.SuctionPick` (execute); the loop keeps failed spots
+(masked out of the overhead image, skipped by the stereo pair) for four cycles and
+looks again up to four times per cycle when the pair sees no part.
+"""
 
 from __future__ import annotations
 
 import dataclasses
 import functools
 import json
-import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
-import numpy as np
 
 from binpick.calibration.storage import load_intrinsics
 from binpick.cell.interface import Cell
-from binpick.cell.truth import GroundTruthSource
-from binpick.control.pick_report import AttemptRecord, PickRunReport
-from binpick.control.two_level import CycleResult, TwoLevelConfig, TwoLevelController, run_cycles, tilt_deg
+from binpick.collect.empty_reference import load_empty_reference
+from binpick.control.two_level import TwoLevelConfig
 from binpick.errors import ConfigError
 from binpick.models.predictor import Predictor
+from binpick.perception.empty_bin import EmptyBinConfig
 from binpick.perception.networks import cfn_locator, unet_segmenter
 from binpick.perception.part_look import PartLook, chromaticity, shape_references
-from binpick.recipes.onboarding import ModelSet, OnboardingConfig
-from binpick.recipes.run_report import bin_empty, finish_report
+from binpick.pipeline.avoid import AvoidConfig
+from binpick.pipeline.pipeline import LoopConfig, Pipeline
+from binpick.recipes.two_level_models import ModelSet, OnboardingConfig
+from binpick.stages.empty_bin import EmptyBinCheck
+from binpick.stages.overhead_fix import FirstLevel
+from binpick.stages.stereo_servo import StereoServo
+from binpick.stages.suction import SuctionPick
 from binpick.synth.photo_folder import load_photo_folder, part_mask, part_pixels, part_silhouette_areas_m2
 
-__all__ = ["TwoLevelRecipeConfig", "build_controller", "operating_threshold", "part_look", "part_height",
-           "working_plane_z", "run_two_level", "part_centres", "nearest_part"]
+__all__ = ["TwoLevelRecipeConfig", "TwoLevelStages", "build_stages", "build_pipeline", "operating_threshold",
+           "part_look", "part_height", "empty_check"]
 
 
 @dataclass(frozen=True)
@@ -35,30 +44,49 @@ class TwoLevelRecipeConfig:
     controller: TwoLevelConfig = field(default_factory=TwoLevelConfig)
     onboarding: OnboardingConfig = field(default_factory=OnboardingConfig)
     threads: int = 1  # inference threads per network
-    max_attempts: int = 200
-    max_idle_cycles: int = 4  # stop after this many cycles in a row without a pick
+    # Failed spots masked for 4 cycles (3.5 cm); when the pair sees no part, up to 4 more looks per cycle.
+    loop: LoopConfig = field(default_factory=lambda: LoopConfig(
+        max_attempts=200, max_idle_cycles=4, looks_per_cycle=5,
+        avoid=AvoidConfig(radius_m=0.035, cycles=4, policy="keep")))
+    empty: EmptyBinConfig = field(default_factory=EmptyBinConfig)
 
 
-def build_controller(cell: Cell, models: ModelSet, cfg: TwoLevelRecipeConfig) -> TwoLevelController:
-    """The controller on ONNX Runtime sessions of the two trained networks."""
+@dataclass(frozen=True, eq=False)
+class TwoLevelStages:
+    """The recipe's stages on its onboarded models (a bench drives them one by one)."""
+
+    first_level: FirstLevel
+    stereo: StereoServo
+    pick: SuctionPick
+
+
+def build_stages(cell: Cell, models: ModelSet, cfg: TwoLevelRecipeConfig) -> TwoLevelStages:
+    """The stages on ONNX Runtime sessions of the two trained networks; the working plane from the photos."""
     locate = cfn_locator(Predictor.load(models.locator, threads=cfg.threads))
     segment = unet_segmenter(Predictor.load(models.segmenter, threads=cfg.threads),
                              operating_threshold(models.segmenter))
     bg = cv2.imread(str(models.overhead_background), cv2.IMREAD_COLOR)
-    ctl_cfg = cfg.controller
-    if ctl_cfg.plane_z_m is None or ctl_cfg.min_part_z_m is None:
+    ctl = cfg.controller
+    if ctl.plane_z_m is None or ctl.min_part_z_m is None:
         floor_z, height = part_height(models.photos)
-        ctl_cfg = dataclasses.replace(
-            ctl_cfg, plane_z_m=floor_z + height if ctl_cfg.plane_z_m is None else ctl_cfg.plane_z_m,
-            min_part_z_m=floor_z + height / 2 if ctl_cfg.min_part_z_m is None else ctl_cfg.min_part_z_m)
-    return TwoLevelController(cell, locate, segment, ctl_cfg, None if bg is None else bg[..., ::-1].copy(),
-                              part_look(models))
+        ctl = dataclasses.replace(
+            ctl, plane_z_m=floor_z + height if ctl.plane_z_m is None else ctl.plane_z_m,
+            min_part_z_m=floor_z + height / 2 if ctl.min_part_z_m is None else ctl.min_part_z_m)
+    look = part_look(models)
+    bin_box = next((box for name, box in cell.workspace.low_zones if name == "bin"), None)
+    return TwoLevelStages(FirstLevel(locate, segment, ctl, bin_box, None if bg is None else bg[..., ::-1].copy(), look),
+                          StereoServo(segment, ctl, look), SuctionPick(ctl.pick))
 
 
-def working_plane_z(photos: Path) -> float:
-    """The first level's plane: the bin floor plus the tallest part's height lying flat (``manifest.json``)."""
-    floor_z, height = part_height(photos)
-    return floor_z + height
+def empty_check(cell: Cell, reference: Path | None, cfg: EmptyBinConfig) -> EmptyBinCheck | None:
+    """The loop's empty-bin check on an onboarded reference folder (None without one)."""
+    return None if reference is None else EmptyBinCheck(load_empty_reference(reference), cell.describe().bin, cfg)
+
+
+def build_pipeline(cell: Cell, models: ModelSet, cfg: TwoLevelRecipeConfig) -> Pipeline:
+    s = build_stages(cell, models, cfg)
+    return Pipeline("two-level", s.first_level, s.pick, (s.stereo,), empty_check(cell, models.empty_reference,
+                                                                                  cfg.empty), cfg.loop)
 
 
 def part_height(photos: Path) -> tuple[float, float]:
@@ -69,8 +97,8 @@ def part_height(photos: Path) -> tuple[float, float]:
         return float(m["bin_floor_z_m"]), max(float(h) for h in m["part_height_m"].values())
     except (OSError, KeyError, TypeError, ValueError):
         raise ConfigError(f"{manifest} gives no bin_floor_z_m and part_height_m (the part's height above the "
-                          "floor, lying flat, metres): add them, or set the plane with "
-                          "--set controller.plane_z_m=<metres above the robot base>") from None
+                          "floor, lying flat, metres): add them, or set the working plane "
+                          "(controller.plane_z_m, metres above the robot base)") from None
 
 
 def part_look(models: ModelSet) -> PartLook:
@@ -81,7 +109,7 @@ def part_look(models: ModelSet) -> PartLook:
 
 @functools.lru_cache(maxsize=8)
 def _part_look(photos: Path, wrist_calibration: Path, overhead_calibration: Path) -> PartLook:
-    # Reading and cutting out the photo folder takes about a second; a bench builds a controller per bin.
+    # Reading and cutting out the photo folder takes about a second; a bench builds the stages per bin.
     # A finished photo session is never rewritten (another configuration is another folder).
     wrist = load_photo_folder(photos, 2, load_intrinsics(wrist_calibration))
     overhead = load_photo_folder(photos, 1, load_intrinsics(overhead_calibration))
@@ -101,56 +129,3 @@ def operating_threshold(model_dir: Path) -> float | None:
         except (OSError, KeyError, TypeError, ValueError):
             continue
     return None
-
-
-def run_two_level(cell: Cell, truth: GroundTruthSource, models: ModelSet, cfg: TwoLevelRecipeConfig,
-                  on_attempt: Callable[[AttemptRecord], None] | None = None) -> PickRunReport:
-    """Empty the bin with the recipe; ``truth`` only scores (first-level error, what is left)."""
-    controller = build_controller(cell, models, cfg)
-    names = {p.id: p.name for p in truth.part_states()}
-    records: list[AttemptRecord] = []
-    clock = {"wall": time.perf_counter(), "sim": cell.time_s(), "centres": part_centres(truth)}
-
-    def on_cycle(r: CycleResult) -> None:
-        if r.attempted:
-            records.append(_record(len(records) + 1, r, names, clock, cell))
-            if on_attempt:
-                on_attempt(records[-1])
-        clock.update(wall=time.perf_counter(), sim=cell.time_s(), centres=part_centres(truth))
-
-    cycles = run_cycles(controller, lambda: bin_empty(truth), cfg.max_attempts, cfg.max_idle_cycles, on_cycle)
-    stop = next((c.reason for c in reversed(cycles) if not c.success), "attempt budget spent")
-    return finish_report(cell, truth, records, stop)
-
-
-def _record(n: int, r: CycleResult, names: dict[int, str], clock: dict, cell: Cell) -> AttemptRecord:
-    centres = clock["centres"]
-    fix = r.first_level
-    _, err_mm = nearest_part(centres, fix.point_base_m if fix else None)
-    _, cfn_mm = nearest_part(centres, fix.cfn_answer_base_m if fix else None)
-    picked_id, _ = nearest_part(centres, r.estimate.point_base_m if r.estimate is not None else None)
-    tilt = tilt_deg(r.estimate) if r.estimate is not None else 0.0
-    return AttemptRecord(
-        attempt=n, part_id=picked_id, part_name=names.get(picked_id, "?") if picked_id else "?",
-        success=r.success, reason=r.reason, tilt_deg=tilt,
-        sim_s=cell.time_s() - clock["sim"], wall_s=time.perf_counter() - clock["wall"],
-        iterations=r.iterations, relocations=r.relocations,
-        first_level_error_mm=err_mm, cfn_error_mm=cfn_mm, first_level_s=r.first_level_s)
-
-
-def part_centres(truth: GroundTruthSource) -> dict[int, np.ndarray]:
-    """Centre (xy of the bounding box, base frame, metres) of every part in the bin."""
-    out = {}
-    for p in truth.part_states():
-        if p.status == "in_bin":
-            pts = truth.part_surface_points(p.id)
-            out[p.id] = (pts[:, :2].min(axis=0) + pts[:, :2].max(axis=0)) / 2
-    return out
-
-
-def nearest_part(centres: dict[int, np.ndarray], point: np.ndarray | None) -> tuple[int | None, float | None]:
-    """The part whose centre is nearest to ``point`` (xy) and that distance in mm; (None, None) without one."""
-    if point is None or not centres:
-        return None, None
-    pid = min(centres, key=lambda i: float(np.linalg.norm(centres[i] - point[:2])))
-    return pid, float(np.linalg.norm(centres[pid] - point[:2])) * 1000

@@ -3,22 +3,22 @@
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from binpick import __version__
-from binpick.atomic_io import write_json_atomic
-from binpick.cell.sim.config import SimCellConfig
-from binpick.recipes.onboarding import cache_root, every, part_identity
-from binpick.synth.bin_captures import BinCaptureConfig, capture_bins
+from binpick.collect.bin_captures import BinCaptureConfig, capture_bins
+from binpick.collect.workcell import Workcell
+from binpick.pipeline.cache import cached_step, part_identity
+from binpick.recipes.empty_reference import onboard_empty_reference
+from binpick.recipes.two_level_models import every
 from binpick.training.config import TrainConfig, default_train_config
 
 __all__ = ["UNetOnboardingConfig", "UNetModel", "onboard_unet", "unet_key"]
 
 Say = Callable[[str], None]
+SCOPE = "unet-watershed"
 
 
 @dataclass(frozen=True)
@@ -29,14 +29,18 @@ class UNetOnboardingConfig:
 
 @dataclass(frozen=True)
 class UNetModel:
-    """A trained U-Net folder and the captures it learnt from."""
+    """A trained U-Net folder, the captures it learnt from, and the cell's empty-bin reference."""
 
-    model: Path
-    captures: Path
+    root: Path
+    empty_reference: Path | None = None
 
     @property
-    def root(self) -> Path:
-        return self.model.parent
+    def model(self) -> Path:
+        return self.root / "model"
+
+    @property
+    def captures(self) -> Path:
+        return self.root / "captures"
 
     @property
     def manifest(self) -> dict:
@@ -50,33 +54,33 @@ class UNetModel:
     def class_of_part(self) -> dict[str, int]:
         return dict(self.manifest["classes_by_part"])
 
-
-def unet_key(cell_cfg: SimCellConfig, cfg: UNetOnboardingConfig) -> str:
-    """Hex digest of what the captures and the model depend on."""
-    cell = cell_cfg.to_dict()
-    record = {"version": __version__, "parts": [part_identity(p) for p in cell_cfg.parts],
-              "cameras": cell["cameras"], "bin": cell["bin"], "capture": dataclasses.asdict(cfg.capture),
-              "train": cfg.train.to_dict()}
-    return hashlib.sha256(json.dumps(record, sort_keys=True, default=str).encode()).hexdigest()[:16]
+    @property
+    def class_names(self) -> tuple[str, ...]:
+        """The part class of each object class id 1..K."""
+        by_id = {v: k for k, v in self.class_of_part.items()}
+        return tuple(by_id[i] for i in sorted(by_id))
 
 
-def onboard_unet(cell_cfg: SimCellConfig, cfg: UNetOnboardingConfig, say: Say = lambda _m: None,
-                 root: Path | None = None) -> UNetModel:
-    """The U-Net of ``cell_cfg.parts``: from the cache, or captured and trained now (resumable)."""
-    from binpick.training.trainer import train_model
+def unet_key(work: Workcell, parts: tuple[str, ...], cfg: UNetOnboardingConfig) -> dict:
+    """What the captures and the model depend on."""
+    return {"cell": work.cell.describe().identity(), "parts": [part_identity(p) for p in parts],
+            "capture": dataclasses.asdict(cfg.capture), "train": cfg.train.to_dict()}
 
-    base = Path(root or cache_root()) / "unet-watershed" / unet_key(cell_cfg, cfg)
-    out = UNetModel(base / "model", base / "captures")
-    names = ", ".join(Path(p).name for p in cell_cfg.parts)
-    if (base / "done.json").is_file():
-        say(f"U-Net for {names} found in the cache ({base})")
-        return out
-    say(f"no U-Net for {names} yet: capturing {cfg.capture.n_images} labelled bins into {out.captures}")
-    capture_bins(out.captures, dataclasses.replace(cell_cfg, faults=type(cell_cfg.faults)()), cfg.capture, say,
-                 progress=every(10, lambda i, n: say(f"  captured {i}/{n} bins")))
-    say(f"training the U-Net ({cfg.train.epochs} epochs at {cfg.train.input_size[0]}×{cfg.train.input_size[1]})")
-    metrics = train_model("unet", out.captures, out.model, cfg.train, progress=True)
-    write_json_atomic(base / "done.json", {"parts": list(cell_cfg.parts), "onboarding": dataclasses.asdict(cfg),
-                                           "metrics": metrics})
-    return out
 
+def onboard_unet(work: Workcell, cfg: UNetOnboardingConfig, parts: tuple[str, ...], say: Say = lambda _m: None,
+                 root: Path | None = None, empty_reference: bool = True) -> UNetModel:
+    """The U-Net of ``parts``: from the cache, or captured and trained now (resumable)."""
+    names = ", ".join(Path(p).name for p in parts)
+
+    def build(folder: Path) -> None:
+        from binpick.training.trainer import train_model
+
+        say(f"no U-Net for {names} yet: capturing {cfg.capture.n_images} labelled bins into {folder / 'captures'}")
+        capture_bins(folder / "captures", work, cfg.capture, say,
+                     progress=every(10, lambda i, n: say(f"  captured {i}/{n} bins")))
+        say(f"training the U-Net ({cfg.train.epochs} epochs at {cfg.train.input_size[0]}×{cfg.train.input_size[1]})")
+        train_model("unet", folder / "captures", folder / "model", cfg.train, progress=True)
+
+    folder = cached_step(SCOPE, "unet", unet_key(work, parts, cfg), build, say, root,
+                         verify=("model/*", "captures/manifest.json"), what=f"U-Net of {names}")
+    return UNetModel(folder, onboard_empty_reference(work, say, root) if empty_reference else None)

@@ -10,10 +10,10 @@ dataset variants A–D (:func:`variant_config`, :data:`VARIANTS`).
 
 from binpick.synth.bench import bench_synthesis
 from binpick.synth.coco import export_coco
-from binpick.synth.config import AugmentConfig, SynthConfig, series1_config, series2_config
+from binpick.synth.config import AugmentConfig, SynthConfig, series1_config, series2_config, variant_config
 from binpick.synth.dataset import SynthesisReport, synthesize
 from binpick.synth.inputs import InterferentSpec, PartSpec
-from binpick.synth.variants import DEFAULT_VARIANT, VARIANTS, get_variant, variant_config
+from binpick.synth.variants import DEFAULT_VARIANT, VARIANTS, get_variant
 
 __all__ = ["synthesize", "SynthesisReport", "export_coco", "bench_synthesis", "SynthConfig", "AugmentConfig",
            "series1_config", "series2_config", "PartSpec", "InterferentSpec", "VARIANTS", "DEFAULT_VARIANT",

@@ -12,8 +12,9 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from binpick.errors import ConfigError
+from binpick.synth.variants import get_variant
 
-__all__ = ["AugmentConfig", "SynthConfig", "series1_config", "series2_config"]
+__all__ = ["AugmentConfig", "SynthConfig", "series1_config", "series2_config", "variant_config"]
 
 Range = tuple[float, float]
 IntRange = tuple[int, int]
@@ -155,8 +156,6 @@ class SynthConfig:
         if self.max_samples is not None and int(self.max_samples) < 1:
             raise ConfigError(f"max_samples must be >= 1 or None, got {self.max_samples!r}")
         if self.variant is not None:
-            from binpick.synth.variants import get_variant
-
             object.__setattr__(self, "variant", get_variant(self.variant).name)
         if isinstance(self.augment, dict):
             object.__setattr__(self, "augment", AugmentConfig(**_tuples(self.augment)))
@@ -197,3 +196,16 @@ def series2_config(**overrides: Any) -> SynthConfig:
     """Series 2: n_x = n_y = 10, n_θ = 12, p = 0.5 → 600 images at the background size, class masks."""
     return SynthConfig(**{"level": 2, "n_x": 10, "n_y": 10, "n_theta": 12, "keep_fraction": 0.5,
                           "image_size": None, **overrides})
+
+
+def variant_config(name: str, level: int, *, has_interferents: bool = True, **overrides: Any) -> SynthConfig:
+    """The :class:`SynthConfig` of seed 000's dataset variant ``name`` (:mod:`binpick.synth.variants`) at ``level``.
+
+    The paper's level defaults (series 1 or 2), plus the variant's interferent and
+    stain counts; ``has_interferents=False`` (no interferent cut-outs available)
+    keeps the stains and drops the cut-outs. ``overrides`` win over everything.
+    """
+    v = get_variant(name)
+    base: dict[str, Any] = {"variant": v.name, "stains": v.stains,
+                            "interferents": v.interferents if has_interferents else (0, 0)}
+    return (series1_config if level == 1 else series2_config)(**{**base, **overrides})

@@ -8,10 +8,10 @@ turns the attitude with the picture, so the label follows by a bin permutation.
 
 Conventions
 -----------
-The symmetries are :class:`binpick.synth.pose_augment.PatchSymmetry`
+The symmetries are :class:`binpick.perception.pose_symmetries.PatchSymmetry`
 ``(quarter_turns=q, hflip=f)``: ``np.rot90(fliplr(patch) if f else patch, q)``,
 on pixel offsets ``(u, v)`` (u right, v down) the matrix ``A = R^q · F^f`` of
-:func:`~binpick.synth.pose_augment.symmetry_matrix`. The grasp angle ``θ`` is
+:func:`~binpick.perception.pose_symmetries.symmetry_matrix`. The grasp angle ``θ`` is
 the jaw-closing direction ``d = (cos θ, sin θ)`` in ``(u, v)``, from ``+u``
 towards ``+v``, modulo ``π`` (:mod:`binpick.perception.grasp_angles`). The
 transformed patch shows the jaws along ``A d``, so ``θ' = atan2((A d)_v, (A d)_u)``
@@ -35,12 +35,7 @@ from numpy.typing import ArrayLike
 
 from binpick.errors import ConfigError
 from binpick.perception.grasp_angles import N_ANGLE_BINS, wrap_grasp_angle_rad
-from binpick.synth.pose_augment import (
-    SYMMETRIES,
-    PatchSymmetry,
-    apply_to_patch,
-    symmetry_matrix,
-)
+from binpick.perception.pose_symmetries import SYMMETRIES, PatchSymmetry, apply_to_patch, symmetry_matrix
 
 __all__ = [
     "GRASP_SYMMETRIES", "augment_grasp_sample", "grasp_bin_permutation", "transform_grasp_angle",
@@ -66,7 +61,7 @@ def transform_grasp_angle(g: PatchSymmetry, theta_rad: ArrayLike) -> float | np.
     """Grasp angle(s) seen in the patch transformed by ``g``, in ``[0, π)`` (module docstring).
 
     Args:
-        g: the symmetry applied to the patch (as :func:`~binpick.synth.pose_augment.apply_to_patch`).
+        g: the symmetry applied to the patch (as :func:`~binpick.perception.pose_symmetries.apply_to_patch`).
         theta_rad: scalar or array of angles, radians (any range).
 
     Returns:

@@ -31,6 +31,7 @@ import numpy as np
 
 from binpick.errors import DatasetError, ImageError
 from binpick.geometry.camera import CameraIntrinsics
+from binpick.synth.config import variant_config
 from binpick.synth.inputs import InterferentSpec, PartSpec, load_cutouts
 from binpick.synth.roi import cutout_from_mask, extract_roi, segment_part
 from binpick.synth.variants import get_variant, select_backgrounds
@@ -54,8 +55,6 @@ class SynthInputs:
 
     def config(self, level: int, **overrides):
         """The variant's :class:`~binpick.synth.config.SynthConfig` for these inputs (needs ``variant``)."""
-        from binpick.synth.variants import variant_config
-
         if self.variant is None:
             raise DatasetError("these inputs were loaded without a dataset variant: pass variant='A'…'D'")
         return variant_config(self.variant, level, has_interferents=bool(self.interferents), **overrides)

@@ -20,6 +20,9 @@ then the other backgrounds by file name (``binpick photos`` writes
 ``varied_01.png``…), at most eight. A part is cut out of its photo under the
 variant's light where one was shot (B: ``<camera>_weak.png``), else under the
 first light available (``strong`` first).
+
+:func:`binpick.synth.config.variant_config` turns a variant into the
+:class:`~binpick.synth.config.SynthConfig` of a level.
 """
 
 from __future__ import annotations
@@ -31,8 +34,8 @@ from typing import Any, Literal
 
 from binpick.errors import UnknownNameError
 
-__all__ = ["DatasetVariant", "VARIANTS", "VARIANT_NAMES", "DEFAULT_VARIANT", "get_variant", "variant_config",
-           "select_backgrounds", "PRESET_ORDER"]
+__all__ = ["DatasetVariant", "VARIANTS", "VARIANT_NAMES", "DEFAULT_VARIANT", "get_variant", "select_backgrounds",
+           "PRESET_ORDER"]
 
 IntRange = tuple[int, int]
 PRESET_ORDER = ("strong", "weak", "mixed")  # the cell's light presets, in the order C/D take them
@@ -85,21 +88,6 @@ def get_variant(name: str) -> DatasetVariant:
     if v is None:
         raise UnknownNameError("dataset variant", str(name), VARIANT_NAMES)
     return v
-
-
-def variant_config(name: str, level: int, *, has_interferents: bool = True, **overrides: Any):
-    """The :class:`~binpick.synth.config.SynthConfig` of variant ``name`` at ``level``.
-
-    The paper's level defaults (series 1 or 2), plus the variant's interferent and
-    stain counts; ``has_interferents=False`` (no interferent cut-outs available)
-    keeps the stains and drops the cut-outs. ``overrides`` win over everything.
-    """
-    from binpick.synth.config import series1_config, series2_config
-
-    v = get_variant(name)
-    base: dict[str, Any] = {"variant": v.name, "stains": v.stains,
-                            "interferents": v.interferents if has_interferents else (0, 0)}
-    return (series1_config if level == 1 else series2_config)(**{**base, **overrides})
 
 
 def _brightness(path: Path) -> float:

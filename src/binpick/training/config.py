@@ -44,8 +44,8 @@ class TrainConfig:
             ``segmenter``: a constructor kwarg, saved in ``model.json``).
         class_weights: per-class cross-entropy weights of class-map kinds (``unet``): ``"none"``,
             ``"inverse_sqrt"`` (∝ 1/√pixel share) or ``"inverse"`` (∝ 1/share), see
-            :func:`binpick.training.tasks.class_weights`; for ``grasp`` the same rules weigh successful
-            against failed attempts (the positive weighting for datasets where successes are rare).
+            :func:`binpick.training.class_weights.class_weights`; for ``grasp`` the same rules weigh
+            successful against failed attempts (the positive weighting for datasets where successes are rare).
         seed: split, initialisation and batch order derive from it.
         threads: torch CPU threads.
         max_samples: use only the first N samples of the dataset (None = all).

@@ -59,6 +59,7 @@ import torch.nn.functional as F
 from binpick.errors import ConfigError, DatasetError
 from binpick.perception.grasp_angles import N_ANGLE_BINS, angle_to_bin
 from binpick.synth.grasp_augment import GRASP_SYMMETRIES, grasp_bin_permutation
+from binpick.training.class_weights import class_weights
 from binpick.training.config import TrainConfig
 from binpick.training.data import DatasetIndex, load_images
 from binpick.training.pose_tasks import apply_symmetries
@@ -113,8 +114,6 @@ def load_grasp(index: DatasetIndex, config: TrainConfig, train_idx: np.ndarray
     ``extras``: the training split's attempts, successes and success rate, attempts per bin, the
     outcome weights ``[failure, success]`` of ``config.class_weights`` and the theta/bin mismatches.
     """
-    from binpick.training.tasks import class_weights
-
     s = _square_input(config)
     if "success" not in index.labels[0]:
         raise DatasetError(f"{index.root} has no \"success\" labels, so it is not a grasp dataset: {_FIX}")

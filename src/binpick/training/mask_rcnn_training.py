@@ -45,14 +45,9 @@ from binpick.atomic_io import write_json_atomic
 from binpick.errors import ConfigError, UnknownNameError
 from binpick.models.registry import build_model
 from binpick.models.storage import save_model, state_dict_copy
-from binpick.perception.mask_ap import (
-    MIN_PIXELS,
-    InstanceTargets,
-    coco_ap,
-    load_instance_captures,
-    predict_instances,
-)
+from binpick.perception.mask_ap import MIN_PIXELS, InstanceTargets, coco_ap, predict_instances
 from binpick.training.data import split_indices
+from binpick.training.instance_captures import load_instance_captures
 from binpick.training.trainer import (
     keep_freed_memory,
     load_resumable_checkpoint,

@@ -2,7 +2,7 @@
 
 :mod:`binpick.training.tasks` wraps them into the ``normal``, ``position`` and
 ``occlusion`` :class:`~binpick.training.tasks.TaskSpec` entries; the shared loop
-does the rest. Datasets come from :mod:`binpick.synth.pose_captures`.
+does the rest. Datasets come from :mod:`binpick.collect.pose_captures`.
 
 Targets (first axis: samples)
 -----------------------------
@@ -15,18 +15,19 @@ Targets (first axis: samples)
   millimetre metric needs: the box ``(x, y, w, h)`` px, ``fx, fy, cx, cy`` px
   and the 5 distortion coefficients. The loss and the augmentation read only
   columns 0–2.
-* ``occlusion``: ``(N,)`` int64 index into ``OCCLUSION_LABELS`` (left, right, same).
+* ``occlusion``: ``(N,)`` int64 index into
+  :data:`~binpick.perception.occlusion_pairs.OCCLUSION_LABELS` (left, right, same).
 
 Augmentation (thesis §4.2.1: 8-fold by 90° rotations and flips; §4.3: 4-fold)
 ------------------------------------------------------------------------------
 Each training sample gets one symmetry drawn uniformly from
-:data:`binpick.synth.pose_augment.SYMMETRIES` (or ``OCCLUSION_SYMMETRIES``), the
-patch is transformed by it and its label by the same rule as
-:func:`~binpick.synth.pose_augment.transform_normal`,
-:func:`~binpick.synth.pose_augment.transform_position` (with the box side 1:
-the targets are box fractions) and
-:func:`~binpick.synth.pose_augment.transform_occlusion_label` — batched here,
-equal to them sample by sample (tested).
+:data:`binpick.perception.pose_symmetries.SYMMETRIES` (or
+``OCCLUSION_SYMMETRIES``), the patch is transformed by it and its label by the
+same rule as :func:`~binpick.perception.pose_symmetries.transform_normal`,
+:func:`~binpick.perception.pose_symmetries.transform_position` (with the box
+side 1: the targets are box fractions) and
+:func:`~binpick.perception.pose_symmetries.transform_occlusion_label` — batched
+here, equal to them sample by sample (tested).
 """
 
 from __future__ import annotations
@@ -38,14 +39,9 @@ import torch
 import torch.nn.functional as F
 
 from binpick.errors import ConfigError, DatasetError
+from binpick.perception.occlusion_pairs import OCCLUSION_LABELS
 from binpick.perception.pose_labels import position_from_coefficients
-from binpick.synth.pose_augment import (
-    OCCLUSION_LABELS,
-    OCCLUSION_SYMMETRIES,
-    SYMMETRIES,
-    PatchSymmetry,
-    symmetry_matrix,
-)
+from binpick.perception.pose_symmetries import OCCLUSION_SYMMETRIES, SYMMETRIES, PatchSymmetry, symmetry_matrix
 from binpick.training.config import TrainConfig
 from binpick.training.data import DatasetIndex, load_images
 
@@ -69,7 +65,7 @@ __all__ = [
 
 POSITION_TARGET_COLUMNS = 16
 _S = np.diag([1, -1])
-_FIX = "capture one with binpick.synth.pose_captures.capture_pose_dataset"
+_FIX = "capture one with binpick.collect.pose_captures.capture_pose_dataset"
 
 
 # ----------------------------------------------------------------------------- data
@@ -129,7 +125,7 @@ def load_occlusion(index: DatasetIndex, config: TrainConfig, train_idx: np.ndarr
     labels = list(index.labels)
     if "occlusion" not in labels[0]:
         raise DatasetError(f"{index.root} has no occlusion labels, so it is not an occlusion dataset: capture one "
-                           "with binpick.synth.scan_captures.capture_occlusion_dataset")
+                           "with binpick.collect.occlusion_captures.capture_occlusion_dataset")
     classes = np.asarray([OCCLUSION_LABELS.index(lb["occlusion"]) for lb in labels], np.int64)
     counts = np.bincount(classes[np.asarray(train_idx, np.int64)], minlength=len(OCCLUSION_LABELS))
     return load_images(index, (s, s)), classes, {"labels": list(OCCLUSION_LABELS),

@@ -19,6 +19,7 @@ from binpick.errors import UnknownNameError
 from binpick.models.losses import alpha_from_areas, balanced_cross_entropy, mse_loss
 from binpick.training import grasp_task as _grasp
 from binpick.training import pose_tasks as _pose
+from binpick.training.class_weights import class_weights
 from binpick.training.config import TrainConfig
 from binpick.training.data import DatasetIndex, load_images, load_masks, load_points
 
@@ -193,22 +194,6 @@ def _load_classes(index: DatasetIndex, config: TrainConfig, train_idx: np.ndarra
     return TaskData(load_images(index, config.input_size), masks,
                     {"n_classes": n_classes, "class_share": share.round(6).tolist(),
                      "class_weights": class_weights(share, config.class_weights).round(6).tolist()})
-
-
-def class_weights(share: np.ndarray, rule: str) -> np.ndarray:
-    """Cross-entropy weight per class from its pixel ``share`` of the training masks.
-
-    ``"none"``: all 1 (seed 002's plain categorical cross-entropy). ``"inverse_sqrt"``: ∝ 1/√share,
-    ``"inverse"``: ∝ 1/share (every class weighs alike in total), scaled so the pixel-weighted mean is 1;
-    a class missing from the training split gets weight 1.
-    The thin border classes hold a few per cent of the pixels and the plain loss learns them last.
-    """
-    if rule == "none":
-        return np.ones_like(share, dtype=np.float64)
-    s = np.maximum(share, 1e-12)
-    w = np.where(share > 0, 1.0 / (s if rule == "inverse" else np.sqrt(s)), 0.0)
-    w = w / float((w * share).sum())
-    return np.where(share > 0, w, 1.0)
 
 
 def _weighted_cross_entropy(data: TaskData) -> LossFn:

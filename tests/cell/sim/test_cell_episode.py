@@ -8,7 +8,7 @@ import pytest
 from binpick.cell.sim.cell import SimCell
 from binpick.cell.sim.config import FaultConfig, SimCellConfig
 from binpick.cell.sim.snapshot import write_snapshot
-from binpick.control.oracle import OracleConfig, run_oracle
+from binpick.bench.oracle import OracleConfig, run_oracle
 
 
 def _small(seed: int, **kw) -> SimCellConfig:

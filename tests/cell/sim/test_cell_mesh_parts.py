@@ -5,7 +5,7 @@ import trimesh
 
 from binpick.cell.sim.cell import SimCell
 from binpick.cell.sim.config import SimCellConfig
-from binpick.control.oracle import OracleConfig, run_oracle
+from binpick.bench.oracle import OracleConfig, run_oracle
 
 
 def _ridge_block_mm(path):

@@ -318,6 +318,12 @@ class SimCell:
         """Place the calibration board (None: out of sight). Board frame: see ``board.py``."""
         place_board(self.model, self.data, T_world_board)
 
+    @property
+    def board_size_m(self) -> tuple[float, float]:
+        """``(x, y)`` outline of the calibration board's white backing plate (its squares and margin), metres."""
+        spec = BoardSpec()
+        return (spec.size_m[0] + 2 * spec.margin_m, spec.size_m[1] + 2 * spec.margin_m)
+
     def board_unobstructed(self, camera: str) -> bool:
         """Whether every inner corner of the shown board is in view and not hidden (by the robot,
         a part…): the check a user makes by eye before keeping a calibration shot."""

@@ -8,6 +8,9 @@ structurally (nothing here imports the collection layer), on top of
 
 from __future__ import annotations
 
+import copy
+from collections.abc import Sequence
+
 import mujoco
 import numpy as np
 
@@ -25,10 +28,19 @@ class SimStager:
 
     def __init__(self, cell: SimCell) -> None:
         self.cell = cell
+        self._identity = cell.config.to_dict()  # as built: new_bin's part count and light do not change it
 
     @property
     def light_presets(self) -> tuple[str, ...]:
         return LIGHT_PRESETS
+
+    @property
+    def board_size_m(self) -> tuple[float, float]:
+        return self.cell.board_size_m
+
+    def identity(self) -> dict[str, object]:
+        """The cell's config as the stager was made (:meth:`SimCellConfig.to_dict`)."""
+        return copy.deepcopy(self._identity)
 
     def new_bin(self, seed: int, n_parts: int | None = None, light: str | None = None) -> None:
         self.cell.reset(int(seed), n_parts, light)
@@ -56,7 +68,7 @@ class SimStager:
             raise TypeError(f"restore_scene takes a snapshot from save_scene, got {type(state).__name__}")
         staging.restore_state(self.cell, state)
 
-    def set_light(self, preset: str, seed: int) -> None:
+    def set_light(self, preset: str, seed: int | Sequence[int]) -> None:
         apply_light_preset(self.cell.model, preset, np.random.default_rng(seed))
 
     def reseed_noise(self, seed: int) -> None:
@@ -74,6 +86,9 @@ class SimLabels:
 
     def part_states(self) -> tuple[PartState, ...]:
         return self.cell.part_states()
+
+    def part_types(self) -> tuple[str, ...]:
+        return tuple(self.cell.part_types)
 
     def part_vertices(self, part_id: int) -> np.ndarray:
         return self.cell.part_types[self.cell.part_kind[part_id]].visual_vertices

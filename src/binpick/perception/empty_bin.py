@@ -1,0 +1,122 @@
+"""Is the bin empty? A depth image against the empty bin's own depth image (its reference).
+
+Something lies in the bin where the surface is nearer the camera than the empty
+bin's by more than ``min_height_m`` over at least ``min_area_m2`` of the floor
+(one connected patch, after an opening that removes single noisy pixels). Only
+the bin's floor is compared (the floor polygon projected into the image, shrunk
+by ``wall_margin_m``), so parts in the tray or the robot's own parts outside the
+bin do not count. Pixels without depth (0 or NaN) in either image are ignored.
+A stain or a flat sheet thinner than ``min_height_m`` is invisible here: the pick
+loop stops on this check only when perception also found nothing.
+
+Frames and units: base frame, metres; the depth is planar (along the optical axis).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from binpick.cell.description import BinRegion
+from binpick.errors import ConfigError
+from binpick.geometry.camera import CameraIntrinsics, project_points
+from binpick.geometry.transforms import invert_T, transform_points
+
+__all__ = ["EmptyBinConfig", "EmptyReference", "floor_mask", "occupied_patches", "compare_with_reference"]
+
+
+@dataclass(frozen=True)
+class EmptyBinConfig:
+    """When a depth image differs from the empty bin's (metres, m²).
+
+    Attributes:
+        min_height_m: a surface this much nearer the camera than the empty floor is something.
+        min_area_m2: ... over a connected patch at least this large (36 mm²: a 6 × 6 mm patch).
+        wall_margin_m: the floor is compared only this far inside the walls.
+        max_pose_shift_m: a reference taken from a camera pose further than this away is not comparable.
+    """
+
+    min_height_m: float = 0.006
+    min_area_m2: float = 3.6e-5
+    wall_margin_m: float = 0.015
+    max_pose_shift_m: float = 0.002
+
+    def __post_init__(self) -> None:
+        if not (self.min_height_m > 0 and self.min_area_m2 > 0 and self.wall_margin_m >= 0):
+            raise ConfigError(f"empty-bin check: min_height_m and min_area_m2 must be > 0, wall_margin_m >= 0; "
+                              f"got {self}")
+
+
+@dataclass(frozen=True, eq=False)
+class EmptyReference:
+    """One camera's view of the empty bin.
+
+    Attributes:
+        camera: the camera's name.
+        depth_m: ``(H, W)`` float32 planar depth of the empty bin (0: unknown), pixels of ``intrinsics``.
+        intrinsics: of the depth image's pixels.
+        T_base_camera: ``(4, 4)`` the camera's pose when it was taken.
+        rgb: ``(H', W', 3)`` uint8 colour image, if kept (not compared: the light changes).
+    """
+
+    camera: str
+    depth_m: np.ndarray
+    intrinsics: CameraIntrinsics
+    T_base_camera: np.ndarray
+    rgb: np.ndarray | None = None
+
+
+def floor_mask(intr: CameraIntrinsics, T_base_camera: np.ndarray, region: BinRegion, margin_m: float,
+               samples_per_edge: int = 16) -> np.ndarray:
+    """``(H, W)`` bool: the pixels that see the bin's floor (shrunk by ``margin_m``), lens distortion included."""
+    lo, hi = region.lo_xy_m + margin_m, region.hi_xy_m - margin_m
+    if np.any(hi <= lo):
+        return np.zeros((intr.height, intr.width), bool)
+    corners = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
+    t = np.linspace(0.0, 1.0, samples_per_edge, endpoint=False)[:, None]
+    outline = np.vstack([a + t * (b - a) for a, b in zip(corners, np.roll(corners, -1, axis=0))])
+    P = np.c_[outline, np.full(len(outline), region.floor_z_m)]
+    P_cam = transform_points(invert_T(T_base_camera), P)
+    mask = np.zeros((intr.height, intr.width), np.uint8)
+    if np.any(P_cam[:, 2] <= 1e-6):
+        return mask.astype(bool)
+    uv = project_points(P_cam, intr)
+    cv2.fillPoly(mask, [np.round(uv).astype(np.int32)], 1)
+    return mask.astype(bool)
+
+
+def occupied_patches(depth_m: np.ndarray, reference_m: np.ndarray, mask: np.ndarray, intr: CameraIntrinsics,
+                     cfg: EmptyBinConfig) -> list[float]:
+    """Areas (m², largest first) of the connected patches inside ``mask`` where ``depth_m`` is nearer than
+    ``reference_m`` by more than ``cfg.min_height_m`` (all ``(H, W)``, metres)."""
+    d = np.nan_to_num(np.asarray(depth_m, np.float64), nan=0.0)
+    r = np.nan_to_num(np.asarray(reference_m, np.float64), nan=0.0)
+    if d.shape != r.shape or d.shape != mask.shape:
+        raise ConfigError(f"the depth image {d.shape} and the empty-bin reference {r.shape} differ in size: "
+                          "capture the reference again with the same camera settings")
+    near = mask & (d > 0) & (r > 0) & (r - d > cfg.min_height_m)
+    near = cv2.morphologyEx(near.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(near, connectivity=8)
+    areas = []
+    for k in range(1, n):
+        z = d[labels == k]
+        areas.append(float(np.sum(z * z)) / (intr.fx * intr.fy))
+    return sorted(areas, reverse=True)
+
+
+def compare_with_reference(depth_m: np.ndarray, T_base_camera: np.ndarray, reference: EmptyReference,
+                           region: BinRegion, cfg: EmptyBinConfig = EmptyBinConfig()) -> tuple[bool | None, str]:
+    """``(empty, why)``: whether the bin's floor in ``depth_m`` matches the empty reference; None when the
+    two were taken from different camera poses (not comparable)."""
+    shift = float(np.linalg.norm(np.asarray(T_base_camera)[:3, 3] - reference.T_base_camera[:3, 3]))
+    if shift > cfg.max_pose_shift_m:
+        return None, f"{reference.camera}: the reference was taken {shift * 1000:.0f} mm away from this view"
+    mask = floor_mask(reference.intrinsics, reference.T_base_camera, region, cfg.wall_margin_m)
+    areas = occupied_patches(depth_m, reference.depth_m, mask, reference.intrinsics, cfg)
+    big = [a for a in areas if a >= cfg.min_area_m2]
+    if big:
+        return False, (f"{reference.camera}: {len(big)} patch(es) above the empty floor, the largest "
+                       f"{big[0] * 1e4:.1f} cm²")
+    return True, f"{reference.camera}: the floor matches the empty bin (nothing over {cfg.min_height_m * 1000:.0f} mm)"

@@ -1,0 +1,262 @@
+"""The one pick loop every recipe runs: cycles of sense → refine → execute until the loop decides to stop.
+
+The loop owns what the recipes used to write each for themselves: the avoid
+list (a failed spot is not tried again for a few cycles), the retry and idle
+limits, the stop decision and the per-candidate records. It decides by itself
+that the bin is empty: a cycle found nothing to pick *and* the bin matches its
+empty reference (the recipe's :class:`~binpick.pipeline.stages.EmptyCheck`).
+Nothing here reads a simulator's ground truth; observers may watch and score.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
+
+from binpick.cell.interface import Cell
+from binpick.errors import CellError
+from binpick.pipeline.avoid import AvoidConfig, AvoidList
+from binpick.pipeline.candidate import Candidate
+from binpick.pipeline.observer import Observer
+from binpick.pipeline.pipeline import Pipeline
+from binpick.pipeline.record import AttemptRecord, PipelineRun
+from binpick.pipeline.stages import Rejection, StageContext
+
+__all__ = ["run_pipeline", "ordered_candidates"]
+
+log = logging.getLogger(__name__)
+Say = Callable[[str], None]
+
+
+def ordered_candidates(candidates: Iterable[Candidate], avoid: AvoidList, cfg: AvoidConfig,
+                       limit: int | None = None) -> Iterator[Candidate]:
+    """The candidates in the order to try them, lazily: with policy ``drop`` those at remembered spots are
+    left out, with ``last`` they come after all others, with ``keep`` the order is perception's; at most
+    ``limit`` of them."""
+    deferred: list[Candidate] = []
+    n = 0
+    for c in candidates:
+        if limit is not None and n >= limit:
+            return
+        if cfg.policy != "keep" and avoid.near(c.point_base_m):
+            if cfg.policy == "last":
+                deferred.append(c)
+            continue
+        n += 1
+        yield c
+    for c in deferred:
+        if limit is not None and n >= limit:
+            return
+        n += 1
+        yield c
+
+
+class _Clock:
+    """Cell and wall time since the last mark."""
+
+    def __init__(self, cell: Cell) -> None:
+        self.cell = cell
+        self.start = self.last = (time.perf_counter(), cell.time_s())
+
+    def lap(self) -> tuple[float, float]:
+        now = (time.perf_counter(), self.cell.time_s())
+        sim, wall = now[1] - self.last[1], now[0] - self.last[0]
+        self.last = now
+        return sim, wall
+
+    def total(self) -> tuple[float, float]:
+        return self.cell.time_s() - self.start[1], time.perf_counter() - self.start[0]
+
+
+def run_pipeline(cell: Cell, pipeline: Pipeline, observers: Sequence[Observer] = (),
+                 say: Say = lambda _m: None) -> PipelineRun:
+    """Pick with ``pipeline`` until the loop stops; the arm ends at home.
+
+    Args:
+        cell: the robot and cameras (only the :class:`~binpick.cell.interface.Cell` protocol is used).
+        pipeline: the recipe's stages and limits.
+        observers: watch the run (a bench scores attempts there); they cannot change it.
+        say: progress messages (one per record).
+
+    Returns:
+        The records and the stop reason (:class:`~binpick.pipeline.record.PipelineRun`).
+    """
+    return _Loop(cell, pipeline, observers, say).run()
+
+
+class _Loop:
+    def __init__(self, cell: Cell, pipeline: Pipeline, observers: Sequence[Observer], say: Say) -> None:
+        self.cell, self.p, self.observers, self.say = cell, pipeline, tuple(observers), say
+        self.cfg = pipeline.loop
+        self.ctx = StageContext(cell, AvoidList(self.cfg.avoid))
+        self.records: list[AttemptRecord] = []
+        self.clock = _Clock(cell)
+        self.capture_failures = 0
+        self.empty_why = "not checked"
+
+    # ------------------------------------------------------------------ run
+    def run(self) -> PipelineRun:
+        for o in self.observers:
+            o.on_start()
+        stop, detail, cycle = "attempt_limit", "the cycle bound was reached", 0
+        idle = blind = rejected = failed_captures = 0
+        for cycle in range(1, self.cfg.max_cycles + 1):
+            if self._attempts() >= self.cfg.max_attempts:
+                stop, detail = "attempt_limit", f"{self.cfg.max_attempts} picks were run"
+                cycle -= 1
+                break
+            outcome = self._cycle(cycle)
+            if outcome == "empty":
+                stop, detail = "bin_empty", self.empty_why
+                break
+            if outcome == "capture_failed":
+                failed_captures += 1
+                if failed_captures >= self.cfg.max_capture_failures:
+                    stop, detail = "capture_failed", f"{failed_captures} captures in a row failed"
+                    break
+                continue
+            failed_captures = 0
+            if outcome == "picked":
+                idle = blind = rejected = 0
+                continue
+            idle += 1
+            blind = blind + 1 if outcome == "nothing" else 0
+            rejected = rejected + 1 if outcome == "rejected" else 0
+            if self.cfg.max_rejected_cycles is not None and rejected >= self.cfg.max_rejected_cycles:
+                stop, detail = "nothing_pickable", (f"every candidate was rejected before a pick for {rejected} "
+                                                    f"cycle(s) ({self.empty_why})")
+                break
+            if blind >= self.cfg.max_blind_cycles:
+                if self.p.empty is None:
+                    stop, detail = "bin_empty", (f"nothing recognised as a part for {blind} cycles (no empty-bin "
+                                                 "reference: perception alone decided)")
+                else:
+                    stop, detail = "nothing_pickable", (f"nothing recognised as a part for {blind} cycles, but the "
+                                                        f"bin is not empty ({self.empty_why})")
+                break
+            if idle >= self.cfg.max_idle_cycles:
+                stop, detail = "nothing_pickable", f"{idle} cycles in a row without a delivered part"
+                break
+        self._go_home()
+        sim, wall = self.clock.total()
+        run = PipelineRun(tuple(self.records), stop, detail, cycle, self.capture_failures, sim, wall)
+        for o in self.observers:
+            o.on_stop(run)
+        return run
+
+    def _attempts(self) -> int:
+        return sum(r.executed for r in self.records)
+
+    # ---------------------------------------------------------------- cycle
+    def _cycle(self, cycle: int) -> str:
+        """One cycle: ``"picked"``, ``"failed"`` (a pick ran and failed), ``"empty"`` (nothing was picked and
+        the bin matches its empty reference), ``"rejected"`` (candidates, none picked), ``"nothing"`` (no
+        candidate) or ``"capture_failed"``."""
+        self.ctx.begin_cycle(cycle)
+        self.ctx.avoid.age()
+        self.p.begin_cycle()
+        for o in self.observers:
+            o.on_cycle(cycle)
+        seen_any = False
+        for _look in range(self.cfg.looks_per_cycle):
+            self.ctx.sensing(True)
+            try:
+                perception = self.p.sense.sense(self.ctx)
+            except CellError as e:
+                self.capture_failures += 1
+                log.warning("cycle %d: capture failed: %s", cycle, e)
+                return "capture_failed"
+            finally:
+                self.ctx.sensing(False)
+            for o in self.observers:
+                o.on_perceived(perception)
+            produced = [0]  # candidates perception gave, those the avoid list holds back included
+
+            def counted(candidates):
+                for c in candidates:
+                    produced[0] += 1
+                    yield c
+
+            for candidate in ordered_candidates(counted(perception.candidates), self.ctx.avoid, self.cfg.avoid,
+                                                self.cfg.candidates_per_look):
+                record = self._try(cycle, candidate)
+                if record.executed:
+                    return "picked" if record.success else "failed"
+            seen = produced[0] > 0
+            seen_any = seen_any or seen
+            # Nothing was picked from this look: is the bin empty? (A look that found nothing, or whose every
+            # candidate was rejected or held back, is where the last part has gone.)
+            empty, self.empty_why = self._empty()
+            if empty:
+                return "empty"
+            if not seen:
+                break
+        return "rejected" if seen_any else "nothing"
+
+    def _try(self, cycle: int, candidate: Candidate) -> AttemptRecord:
+        """Refine, plan and pick one candidate (again after a failed pick, up to the tries limit)."""
+        scores: dict[str, object] = {}
+        for o in self.observers:
+            scores.update(o.on_select(candidate) or {})
+        latest, stage, reason = candidate, self.p.execute.name, ""
+        executed, success, tries, spot = False, False, 0, candidate.point_base_m
+        remember = True
+        for _ in range(self.cfg.tries_per_candidate):
+            result = self._refined(latest)
+            if isinstance(result, Rejection):
+                latest, stage, reason = result.candidate, result.stage, result.reason
+                spot, remember = result.spot_base_m, result.remember
+                if not result.retry:
+                    break
+                continue
+            latest, stage = result, self.p.execute.name
+            plan = self.p.execute.plan(result, self.ctx)
+            if plan is None:
+                reason = "no_reachable_pose: no collision-free, reachable pick of the candidate"
+                spot, remember = result.point_base_m, True
+                continue
+            outcome = self.p.execute.execute(result, plan, self.ctx)
+            executed, tries = True, tries + 1
+            success, reason, spot, remember = outcome.success, outcome.reason, result.point_base_m, True
+            if success:
+                break
+        if not success and remember:
+            self.ctx.avoid.add(spot, reason)
+        sim, wall = self.clock.lap()
+        attempt = self._attempts() + 1 if executed else None
+        record = AttemptRecord(len(self.records) + 1, cycle, executed, attempt, success, reason, stage,
+                               latest.summary(), tries, sim, wall, self.ctx.take_metrics(), scores)
+        for o in self.observers:
+            extra = o.on_record(record)
+            if extra:
+                record = dataclasses.replace(record, scores={**record.scores, **extra})
+        self.records.append(record)
+        if executed:
+            self.say(f"attempt {attempt}: {reason}")
+        return record
+
+    def _refined(self, candidate: Candidate) -> Candidate | Rejection:
+        for stage in self.p.refine:
+            result = stage.refine(candidate, self.ctx)
+            if isinstance(result, Rejection):
+                return result
+            candidate = result
+        return candidate
+
+    # ----------------------------------------------------------------- stop
+    def _empty(self) -> tuple[bool, str]:
+        if self.p.empty is None:
+            return False, "no empty-bin reference to compare with"
+        try:
+            return self.p.empty.is_empty(self.ctx)
+        except CellError as e:
+            self.capture_failures += 1
+            return False, f"the empty-bin check could not capture: {e}"
+
+    def _go_home(self) -> None:
+        try:
+            self.cell.home()
+        except CellError as e:  # the run's results stand; the next run starts by homing again
+            log.warning("could not move the arm home after the run: %s", e)

@@ -1,0 +1,32 @@
+"""The onboarding step every recipe shares: the cell's empty-bin reference, cached per cell."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from binpick.collect.empty_reference import capture_empty_reference, depth_cameras, save_empty_reference
+from binpick.collect.workcell import Workcell
+from binpick.pipeline.cache import cached_step
+
+__all__ = ["onboard_empty_reference"]
+
+Say = Callable[[str], None]
+
+
+def onboard_empty_reference(work: Workcell, say: Say = lambda _m: None, root: Path | None = None) -> Path | None:
+    """The folder of the empty bin's reference depth images (cached per cell description), or None when the
+    cell has no fixed depth camera. With a stager the parts are taken out for the shots; on a real cell the
+    bin must be empty the first time this runs."""
+    if not depth_cameras(work.cell):
+        say("the cell has no fixed depth camera: the pick loop will decide that the bin is empty from "
+            "perception alone")
+        return None
+
+    def build(folder: Path) -> None:
+        if work.stager is None:
+            say("capturing the empty-bin reference: the bin must be empty now")
+        save_empty_reference(folder, capture_empty_reference(work.cell, work.stager))
+
+    return cached_step("cell", "empty-bin", {"cell": work.cell.describe().identity()}, build, say, root,
+                       what="empty-bin reference")

@@ -1,0 +1,36 @@
+"""COCO box and mask AP of an instance-segmentation model on a held-out bin-capture folder (seed 003 Table 1).
+
+The folder is read by :func:`binpick.training.instance_captures.load_instance_captures`;
+the model's detections (every score, as COCO's AP needs) are scored by
+:func:`binpick.perception.mask_ap.coco_ap`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from binpick.perception.mask_ap import MIN_PIXELS, coco_ap, predict_instances
+from binpick.training.instance_captures import load_instance_captures
+
+if TYPE_CHECKING:
+    from torch import nn
+
+__all__ = ["evaluate_mask_ap"]
+
+
+def evaluate_mask_ap(model: nn.Module, data_dir: Path, size: tuple[int, int] | None = None,
+                     min_pixels: int = MIN_PIXELS, max_samples: int | None = None) -> dict[str, Any]:
+    """COCO AP of ``model`` on the capture folder ``data_dir``, at ``size = (w, h)`` pixels.
+
+    ``size`` defaults to the model's working size ``(max_size, min_size)`` (320×256 for the
+    default ``mask_rcnn``). Returns :func:`~binpick.perception.mask_ap.coco_ap`'s numbers plus
+    ``n_images`` and ``n_instances``.
+    """
+    if size is None:
+        size = (int(model.config["max_size"]), int(model.config["min_size"]))
+    images, targets, manifest = load_instance_captures(data_dir, size, min_pixels, max_samples)
+    predictions = [predict_instances(model, im, score_threshold=0.0) for im in images]
+    n_classes = int(manifest.get("n_object_classes", 0)) or None
+    return {**coco_ap(targets, predictions, n_classes), "n_images": len(images),
+            "n_instances": int(sum(len(t) for t in targets))}

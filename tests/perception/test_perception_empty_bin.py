@@ -1,0 +1,62 @@
+"""The empty-bin comparison on synthetic depth images of a flat floor seen from above."""
+
+import numpy as np
+import pytest
+
+from binpick.cell.description import BinRegion
+from binpick.geometry.camera import CameraIntrinsics
+from binpick.perception.empty_bin import (
+    EmptyBinConfig,
+    EmptyReference,
+    compare_with_reference,
+    floor_mask,
+    occupied_patches,
+)
+
+INTR = CameraIntrinsics(320, 240, 300.0, 300.0, 159.5, 119.5)
+T_DOWN = np.array([[1.0, 0, 0, 0.45], [0, -1, 0, 0.0], [0, 0, -1, 1.01], [0, 0, 0, 1]])  # 1 m above the floor
+BIN = BinRegion((0.45, 0.0), (0.30, 0.20), 0.01, 0.15)
+
+
+def _floor(noise: float = 0.0, seed: int = 0) -> np.ndarray:
+    return (np.full((240, 320), 1.0) + np.random.default_rng(seed).normal(0, noise, (240, 320))).astype(np.float32)
+
+
+def test_floor_mask_covers_the_bin_inside_only():
+    m = floor_mask(INTR, T_DOWN, BIN, margin_m=0.0)
+    # 0.30 × 0.20 m at 1 m with f = 300 px: about 90 × 60 px around the image centre
+    ys, xs = np.nonzero(m)
+    assert 85 <= xs.max() - xs.min() <= 95 and 55 <= ys.max() - ys.min() <= 65
+    assert abs(xs.mean() - 159.5) < 2 and abs(ys.mean() - 119.5) < 2
+    assert floor_mask(INTR, T_DOWN, BIN, margin_m=0.02).sum() < m.sum()
+
+
+def test_an_object_above_the_floor_is_found_and_noise_is_not():
+    ref, cfg = _floor(0.0015, 1), EmptyBinConfig()
+    reference = EmptyReference("overhead", ref, INTR, T_DOWN)
+    assert compare_with_reference(_floor(0.0015, 2), T_DOWN, reference, BIN, cfg)[0] is True
+    depth = _floor(0.0015, 3)
+    depth[110:125, 150:170] -= 0.02  # a 20 mm tall part, about 5 × 7 cm² seen from 1 m
+    empty, why = compare_with_reference(depth, T_DOWN, reference, BIN, cfg)
+    assert empty is False and "1 patch" in why
+    mask = floor_mask(INTR, T_DOWN, BIN, cfg.wall_margin_m)
+    areas = occupied_patches(depth, ref, mask, INTR, cfg)
+    assert areas[0] == pytest.approx(15 * 20 / 300.0 ** 2 * 0.98 ** 2, rel=0.2)
+
+
+def test_thin_and_tiny_things_and_holes_do_not_count():
+    ref = _floor()
+    reference = EmptyReference("overhead", ref, INTR, T_DOWN)
+    depth = _floor()
+    depth[100:110, 150:160] -= 0.004  # a stain-like sheet, under min_height_m
+    depth[120:122, 140:142] -= 0.03  # a 2 × 2 px speck, under min_area_m2
+    depth[90:100, 130:200] = 0.0  # no depth there
+    assert compare_with_reference(depth, T_DOWN, reference, BIN)[0] is True
+
+
+def test_a_view_from_elsewhere_is_not_comparable():
+    reference = EmptyReference("overhead", _floor(), INTR, T_DOWN)
+    moved = T_DOWN.copy()
+    moved[0, 3] += 0.05
+    empty, why = compare_with_reference(_floor(), moved, reference, BIN)
+    assert empty is None and "50 mm away" in why
