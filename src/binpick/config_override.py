@@ -1,4 +1,4 @@
-"""Override fields of a frozen dataclass config from ``dotted.key=value`` strings (the CLI's ``--set``).
+"""Override fields of a frozen dataclass config from ``dotted.key=value`` strings (what a command line passes).
 
 Values are parsed with the field's own type (bool, int, float, str, tuples of
 those); an unknown key lists the valid ones. Tuple-of-dataclass fields (e.g.
@@ -75,7 +75,7 @@ def _parse(text: str, tp: Any, key: str) -> Any:
             return next(a for a in args if str(a) == text)
     except ValueError as e:
         raise ConfigError(f"bad value {text!r} for {key}: {e}") from None
-    raise ConfigError(f"{key} cannot be set from the command line")
+    raise ConfigError(f"{key} cannot be set from a key=value string (its type is {tp})")
 
 
 def _keys(obj: Any, prefix: str = "") -> list[str]:

@@ -33,13 +33,8 @@ WRIST = ("wrist_left", "wrist_right", "wrist_center")
 def session(tmp_path_factory):
     from binpick.cell.sim.cell import SimCell
     from binpick.cell.sim.config import SimCellConfig
-    from binpick.cell.sim.photo_session import (
-        PhotoSessionConfig,
-        _shoot_overhead_board,
-        _shoot_wrist_board,
-        _truth,
-        cell_board,
-    )
+    from binpick.cell.sim.board_photos import calibration_truth, cell_board, shoot_overhead_board, shoot_wrist_board
+    from binpick.cell.sim.photo_config import PhotoSessionConfig
 
     board = cell_board()
     assert (board.cols, board.rows, board.square_m) == (*BOARD, SQUARE_M)
@@ -48,9 +43,9 @@ def session(tmp_path_factory):
     t0 = time.perf_counter()
     cell = SimCell(dataclasses.replace(SimCellConfig(), n_parts=0, light="strong", seed=0))
     try:
-        _shoot_overhead_board(cell, out, cfg)
-        _shoot_wrist_board(cell, out, cfg)
-        truth = _truth(cell)
+        shoot_overhead_board(cell, out, cfg)
+        shoot_wrist_board(cell, out, cfg)
+        truth = calibration_truth(cell)
     finally:
         cell.rig.close()
     print(f"shot {VIEWS}+{VIEWS} board views in {time.perf_counter() - t0:.1f} s")

@@ -16,17 +16,17 @@ import dataclasses
 import numpy as np
 import pytest
 
-from binpick.calibration.color_depth import (
-    FLIP,
+from binpick.calibration.color_depth import FLIP
+from binpick.cell.sim.stager import SimStager
+from binpick.collect.color_depth_views import calibrate_color_depth
+from binpick.calibration.color_depth_rectangle import find_rectangle_color, find_rectangle_depth
+from binpick.calibration.color_depth_storage import (
     ColorDepthCalibration,
-    calibrate_color_depth,
-    find_rectangle_color,
-    find_rectangle_depth,
     load_color_depth_calibration,
     save_color_depth_calibration,
 )
 from binpick.cell.interface import Frame, depth_intrinsics
-from binpick.errors import CalibrationError, ConfigError
+from binpick.errors import CalibrationError, StepHint
 from binpick.geometry.camera import (
     CameraIntrinsics,
     backproject,
@@ -70,7 +70,7 @@ def _map_error(cal, truth) -> float:
 @pytest.mark.parametrize("tilt_deg, map_tol, rms_tol", [(0.0, 0.3, 0.5), (1.5, 0.08, 0.2)])
 def test_calibration_recovers_the_true_map(cell, truth, tilt_deg, map_tol, rms_tol):
     assert (truth.l_x, truth.l_y, truth.b_x, truth.b_y) == pytest.approx((0.5, 0.5, -0.25, -0.25))
-    cal = calibrate_color_depth(cell, "overhead", n_measurements=10, tilt_deg=tilt_deg)
+    cal = calibrate_color_depth(cell, SimStager(cell), "overhead", n_measurements=10, tilt_deg=tilt_deg)
     m = cal.cmap
     print(f"tilt {tilt_deg}°: {m} residual rms {cal.residual_rms_px:.3f} max {cal.residual_max_px:.3f} depth px, "
           f"map error {_map_error(cal, truth):.3f} depth px; paper's side ratios {cal.side_scales.mean(0)} "
@@ -115,7 +115,7 @@ def test_corners_found_in_both_images_match_the_plate(cell, tilt_deg):
 
 def test_backprojecting_colour_pixels_through_the_map_gives_the_3d_point(cell):
     """Eq (1) → depth z, then eq (2)–(3) along the colour pixel's ray: points on the plate and on the floor."""
-    cal = calibrate_color_depth(cell, "overhead", n_measurements=10, seed=1)
+    cal = calibrate_color_depth(cell, SimStager(cell), "overhead", n_measurements=10, seed=1)
     f0 = cell.capture("overhead")
     T_cam = f0.T_base_camera
     plate_d = 0.7
@@ -156,26 +156,14 @@ def test_save_load_and_the_missing_calibration_error(tmp_path):
     assert back.cmap == cal.cmap and back.color_intrinsics == K and back.depth_size_px == (320, 240)
     np.testing.assert_array_equal(back.uv_color_px, uv)
     np.testing.assert_allclose(back.depth_pixels(uv), cal.depth_pixels(uv))
-    with pytest.raises(CalibrationError, match=r"binpick calibrate color-depth --camera overhead --out .*nope\.json"):
+    with pytest.raises(CalibrationError, match=r"nope\.json; calibrate the colour-depth map of camera 'overhead'") as e:
         load_color_depth_calibration(tmp_path / "nope.json")
+    assert e.value.hint == StepHint("calibrate_color_depth", (("camera", "overhead"),
+                                                              ("out", str(tmp_path / "nope.json"))))
     (tmp_path / "bad.json").write_text("{}")
     with pytest.raises(CalibrationError, match="not a colour-depth calibration"):
         load_color_depth_calibration(tmp_path / "bad.json")
     frame = Frame("overhead", np.zeros((480, 640, 3), np.uint8), np.zeros((424, 512), np.float32), K, np.eye(4), 0.0)
-    with pytest.raises(CalibrationError, match="calibrate again"):
+    with pytest.raises(CalibrationError, match="calibrate the colour-depth map of camera 'overhead' again"):
         back.check_frame(frame)
     back.check_frame(dataclasses.replace(frame, depth_m=np.zeros((240, 320), np.float32)))
-
-
-def test_a_camera_without_a_separate_depth_sensor_is_refused():
-    K = CameraIntrinsics(64, 48, 50.0, 50.0, 31.5, 23.5)
-
-    class Registered:
-        def show_board(self, T):
-            pass
-
-        def capture(self, camera):
-            return Frame(camera, np.zeros((48, 64, 3), np.uint8), np.ones((48, 64), np.float32), K, np.eye(4), 0.0)
-
-    with pytest.raises(ConfigError, match=r"depth_size_px=\[512,424\]"):
-        calibrate_color_depth(Registered())

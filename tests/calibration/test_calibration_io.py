@@ -20,7 +20,7 @@ from binpick.calibration import (
     save_calibration,
 )
 from binpick.calibration.synthetic import render_board, sample_board_poses, undistorted_rays
-from binpick.errors import CalibrationError
+from binpick.errors import CalibrationError, StepHint
 from binpick.geometry.camera import CameraIntrinsics, distort_normalized
 
 SMALL = CameraIntrinsics(320, 240, 300.0, 300.0, 160.0, 120.0, (-0.2, 0.05, 0.0, 0.0, 0.0))
@@ -59,8 +59,9 @@ def test_yaml_round_trip_is_opencv_filestorage(tmp_path):
 
 
 def test_missing_or_corrupt_calibration_file(tmp_path):
-    with pytest.raises(CalibrationError, match=r"no calibration at .*nope\.yaml; run `binpick calibrate camera`"):
+    with pytest.raises(CalibrationError, match=r"no calibration at .*nope\.yaml; calibrate the camera from") as e:
         load_calibration(tmp_path / "nope.yaml")
+    assert e.value.hint == StepHint("calibrate_camera", (("out", str(tmp_path / "nope.yaml")),))
     bad = tmp_path / "bad.yaml"
     bad.write_text("%YAML:1.0\n[[[ not yaml")
     with pytest.raises(CalibrationError, match="not OpenCV FileStorage YAML"):

@@ -13,7 +13,8 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 import pytest
 
-from binpick.cell.conformance import assert_conforms, check_cell, check_names, rigid_transform_problem
+from binpick.cell.conformance.poses import rigid_transform_problem
+from binpick.cell.conformance.runner import assert_conforms, check_cell, check_names
 from binpick.cell.interface import Cell, Frame
 from binpick.cell.protocol_only import CELL_MEMBERS, ProtocolOnly, protocol_members
 from binpick.cell.sim.cell import SimCell

@@ -18,7 +18,7 @@ from binpick.cell.sim.cell import SimCell
 from binpick.cell.sim.config import SimCellConfig, ToolGeometry
 from binpick.cell.sim.staging import teleport_tool
 from binpick.config_override import apply_overrides
-from binpick.errors import ConfigError, UnknownNameError
+from binpick.errors import ConfigError, SettingHint, UnknownNameError
 from binpick.geometry.transforms import make_T
 
 BAR = "shaver_handle"  # 120 x 16 x 16 mm
@@ -137,7 +137,8 @@ def test_suction_calls_on_a_jaw_cell_name_the_tool_and_the_switch(jaw_cell, call
     with pytest.raises(ConfigError) as info:
         call(jaw_cell)
     msg = str(info.value)
-    assert "jaw" in msg and "--set tool.kind=suction" in msg and "\n" not in msg
+    assert "jaw" in msg and "(tool.kind=suction)" in msg and "\n" not in msg and "--" not in msg
+    assert info.value.hint == SettingHint("tool.kind", "suction", "cell")
 
 
 def test_jaw_calls_on_a_suction_cell_name_the_tool_and_the_switch():
@@ -147,7 +148,8 @@ def test_jaw_calls_on_a_suction_cell_name_the_tool_and_the_switch():
                  lambda: cell.set_jaw_opening(0.03)):
         with pytest.raises(ConfigError) as info:
             call()
-        assert "suction" in str(info.value) and "--set tool.kind=jaw" in str(info.value)
+        assert "suction" in str(info.value) and "(tool.kind=jaw)" in str(info.value)
+        assert info.value.hint == SettingHint("tool.kind", "jaw", "cell")
 
 
 def test_the_default_tool_is_suction_and_the_kind_is_overridable():

@@ -1,7 +1,6 @@
 """Scan views over cluttered bins: the drawn camera pose, the staged scene, the detections' boxes."""
 
 import numpy as np
-import pytest
 
 from binpick.cell.description import BinRegion
 from binpick.cell.sim.config import SimCellConfig

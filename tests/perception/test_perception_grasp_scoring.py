@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from binpick.errors import ConfigError, ImageError
+from binpick.errors import ConfigError, ImageError, StepHint
 from binpick.models import Predictor, build_model, export_onnx, save_model, to_input
 from binpick.perception.grasp_angles import best_grasp
 from binpick.perception.grasp_patches import crop_patches, sample_grasp_points
@@ -64,8 +64,9 @@ def test_scoring_refuses_other_models_and_bad_patches(grasp_model, tmp_path):
     occ = build_model("occlusion", input_size=16, filters=[4, 8]).eval()
     save_model(occ, tmp_path, (3, 16, 16))
     export_onnx(occ, tmp_path / "model.onnx", (3, 16, 16))
-    with pytest.raises(ConfigError, match="binpick train grasp"):
+    with pytest.raises(ConfigError, match="trained as the grasp kind") as e:
         score_patches(Predictor.load(tmp_path), _patches(1, 16))
+    assert e.value.hint == StepHint("train", (("kind", "grasp"),))
 
 
 def _scene(seed=0):

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from binpick.errors import CalibrationError, DatasetError, ImageError
+from binpick.errors import CalibrationError, DatasetError, ImageError, SettingHint
 from binpick.geometry.camera import CameraIntrinsics
 from binpick.synth import AugmentConfig, InterferentSpec, PartSpec, SynthConfig, export_coco, synthesize
 from binpick.synth.compose import composite, warp_cutout, paste_affine
@@ -230,7 +230,8 @@ def one_line(excinfo) -> str:
 def test_missing_calibration(tmp_path, inputs):
     with pytest.raises(CalibrationError) as e:
         run(tmp_path / "d", inputs, small(), no_distortion=False)
-    assert "--no-distortion" in one_line(e) and "calibrate" in one_line(e)
+    assert "(no_distortion=true)" in one_line(e) and "calibrate" in one_line(e) and "--" not in one_line(e)
+    assert e.value.hint == SettingHint("no_distortion", "true", "synthesis")
 
 
 @pytest.mark.parametrize("case, match", [

@@ -7,7 +7,8 @@ import pytest
 
 from binpick.cell.sim.cell import SimCell
 from binpick.cell.sim.config import SimCellConfig
-from binpick.cell.sim.photo_session import PhotoSessionConfig, shoot_photos
+from binpick.cell.sim.photo_config import PhotoSessionConfig
+from binpick.cell.sim.photo_session import shoot_photos
 from binpick.synth import series1_config, series2_config, synthesize
 from binpick.synth.photo_folder import load_photo_folder
 from binpick.synth.roi import segment_part

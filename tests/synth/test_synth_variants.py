@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from binpick.cell.sim.photo_session import PhotoSessionConfig, background_light_names, shoot_photos
+from binpick.cell.sim.photo_config import PhotoSessionConfig, background_light_names
+from binpick.cell.sim.photo_session import shoot_photos
 from binpick.errors import UnknownNameError
 from binpick.synth import SynthConfig, get_variant, synthesize, variant_config
 from binpick.synth.photo_folder import load_photo_folder

@@ -8,7 +8,7 @@ import pytest
 import torch
 from safetensors.torch import load_file
 
-from binpick.errors import ConfigError, DatasetError
+from binpick.errors import ConfigError, DatasetError, StepHint
 from binpick.models import Predictor, load_model
 from binpick.training import (
     TASKS,
@@ -122,8 +122,9 @@ def test_early_stopping_and_best_weights_kept(toy, tmp_path, monkeypatch):
 
 
 def test_missing_dataset_names_the_fix(tmp_path):
-    with pytest.raises(DatasetError, match="binpick synth"):
+    with pytest.raises(DatasetError, match="synthesise it there from a photo folder") as e:
         train_model("locator", tmp_path / "nowhere", tmp_path / "m", _locator_cfg(), progress=False)
+    assert e.value.hint == StepHint("synthesise", (("out", str(tmp_path / "nowhere")),))
 
 
 def test_split_is_deterministic_and_disjoint():

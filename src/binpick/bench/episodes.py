@@ -11,10 +11,10 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from binpick.atomic_io import write_json_atomic
 from binpick.bench.oracle import OracleConfig, run_oracle
-from binpick.bench.pick_report import AttemptRecord, PickRunReport, combine_reports
+from binpick.bench.pick_report import OracleAttempt, PickRunReport, combine_reports
 
 CellFactory = Callable[[int], object]  # seed → a Cell that is also a GroundTruthSource
-Policy = Callable[[object, Callable[[AttemptRecord], None]], PickRunReport]  # (cell, on_attempt) → report
+Policy = Callable[[object, Callable[[OracleAttempt], None]], PickRunReport]  # (cell, on_attempt) → report
 
 
 def run_oracle_episodes(

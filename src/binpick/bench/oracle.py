@@ -18,7 +18,7 @@ import numpy as np
 from binpick.cell.interface import Cell
 from binpick.cell.truth import GroundTruthSource
 from binpick.control.nudge import NudgeConfig, execute_nudge, press_point
-from binpick.bench.pick_report import AttemptRecord, PickRunReport
+from binpick.bench.pick_report import OracleAttempt, PickRunReport
 from binpick.control.suction_pick import SuctionPickConfig, execute_suction_pick, plan_suction_pick
 
 
@@ -55,7 +55,7 @@ def select_oracle_grasp(cell: Cell, truth: GroundTruthSource, cfg: OracleConfig,
 def run_oracle(cell: Cell, truth: GroundTruthSource, cfg: OracleConfig, progress=None) -> PickRunReport:
     """Pick until the bin is empty, nothing reachable is left, or the attempt budget is spent."""
     failures: Counter[int] = Counter()
-    records: list[AttemptRecord] = []
+    records: list[OracleAttempt] = []
     skipped: dict[int, str] = {}
     nudges = 0
     names = {p.id: p.name for p in truth.part_states()}
@@ -75,7 +75,7 @@ def run_oracle(cell: Cell, truth: GroundTruthSource, cfg: OracleConfig, progress
         cand, plan = chosen
         outcome = execute_suction_pick(cell, plan, cfg.pick)
         records.append(
-            AttemptRecord(
+            OracleAttempt(
                 attempt=len(records) + 1,
                 part_id=cand.part_id,
                 part_name=names.get(cand.part_id, "?"),

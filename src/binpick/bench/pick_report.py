@@ -1,4 +1,4 @@
-"""The result of a picking run: per-attempt records and the summary every recipe reports."""
+"""The oracle's picking runs (``binpick sim pick``): per-attempt records and the summary over episodes."""
 
 from __future__ import annotations
 
@@ -6,9 +6,13 @@ import dataclasses
 from collections import Counter
 from dataclasses import dataclass, field
 
+from binpick.pipeline.record import reason_kind
+
 
 @dataclass(frozen=True)
-class AttemptRecord:
+class OracleAttempt:
+    """One pick of the ground-truth oracle (a recipe's records are binpick.pipeline.record.AttemptRecord)."""
+
     attempt: int
     part_id: int | None
     part_name: str
@@ -17,16 +21,6 @@ class AttemptRecord:
     tilt_deg: float
     sim_s: float
     wall_s: float
-    # Recipe-specific measurements (None where a policy has no such step).
-    iterations: int | None = None  # second-level servo iterations (two-level)
-    relocations: int | None = None  # first-level restarts because the wrist pair saw no part (two-level)
-    first_level_error_mm: float | None = None  # first-level fix to the nearest part centre, xy (two-level)
-    cfn_error_mm: float | None = None  # the CFN's own answer to the nearest part centre (before the fine step)
-    first_level_s: float | None = None  # wall time of the first level, motionless check included
-    class_correct: bool | None = None  # the recognised class is the part's (unet-watershed)
-    pick_point_error_mm: float | None = None  # pick point vs the same rule on the true mask and depth
-    aligning_iterations: int | None = None  # Alg 5 iterations over the attempt's picking tries (pose-hierarchy)
-    inference_s: float | None = None  # segmentation, grasp-patch scoring and planning wall time (selfsup-grasp)
 
 
 @dataclass(frozen=True)
@@ -44,12 +38,12 @@ class PickRunReport:
     skipped: dict[int, str]  # part id → reason it was given up
     leftover: dict[int, str] = field(default_factory=dict)  # part id → why it is still in the bin
     nudges: int = 0  # presses on blocking parts
-    records: tuple[AttemptRecord, ...] = field(default=())
+    records: tuple[OracleAttempt, ...] = field(default=())
     workspace_violations: int = 0
     refused_moves: int = 0
 
     @classmethod
-    def from_records(cls, records: list[AttemptRecord], remaining: int, unreachable: int,
+    def from_records(cls, records: list[OracleAttempt], remaining: int, unreachable: int,
                      skipped: dict[int, str], lost: int, in_tray: int,
                      leftover: dict[int, str] | None = None, nudges: int = 0) -> PickRunReport:
         picked = sum(r.success for r in records)
@@ -64,7 +58,7 @@ class PickRunReport:
             in_tray=in_tray,
             sim_s_per_pick=sum(r.sim_s for r in records) / per,
             wall_s_per_pick=sum(r.wall_s for r in records) / per,
-            failure_reasons=dict(Counter(_reason_kind(r.reason) for r in records if not r.success)),
+            failure_reasons=dict(Counter(reason_kind(r.reason) for r in records if not r.success)),
             skipped=dict(skipped),
             leftover=dict(leftover or {}),
             nudges=nudges,
@@ -78,12 +72,8 @@ class PickRunReport:
         d = dataclasses.asdict(self)
         d["skipped"] = {str(k): v for k, v in self.skipped.items()}
         d["leftover"] = {str(k): v for k, v in self.leftover.items()}
-        d["leftover_reasons"] = dict(Counter(_reason_kind(v) for v in self.leftover.values()))
+        d["leftover_reasons"] = dict(Counter(reason_kind(v) for v in self.leftover.values()))
         return d
-
-
-def _reason_kind(reason: str) -> str:
-    return reason.split(":", 1)[0].split(" after ")[0]
 
 
 def combine_reports(reports: list[PickRunReport]) -> dict:
@@ -94,7 +84,7 @@ def combine_reports(reports: list[PickRunReport]) -> dict:
     leftover: Counter[str] = Counter()
     for r in reports:
         reasons.update(r.failure_reasons)
-        leftover.update(_reason_kind(v) for v in r.leftover.values())
+        leftover.update(reason_kind(v) for v in r.leftover.values())
     per = max(picked, 1)
     return {
         "episodes": len(reports),

@@ -284,6 +284,8 @@ def run_pose_hierarchy_bench(cfg: PoseHierarchyBenchConfig, say: Say = lambda _m
         stage(res)
     res.update(headline(res["scenarios"], cfg.horizontal_share))
     say(f"stop decisions: {cfg.stops.bins} bins run to the recipe's own stop")
+    if cfg.stops.parts and cfg.stops.parts != (cfg.part,):
+        raise ConfigError(f"recipe pose-hierarchy learns one part ({cfg.part}): the stop bins hold it alone")
     res["stop_reasons"] = measure_stops((cfg.part,), lambda c: build_pipeline(c, models, cfg.recipe), cfg.stops,
                                         say=say)
     res["seconds"] = time.perf_counter() - t0

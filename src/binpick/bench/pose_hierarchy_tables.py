@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from binpick.bench.report_html import bars_svg, write_bench_page
+from binpick.bench.stop_detection import stop_markdown
 
 __all__ = ["markdown_tables", "write_bench_report"]
 
@@ -76,6 +77,7 @@ def markdown_tables(res: dict) -> str:
             out.append("Failed attempts: " + ", ".join(f"{k} {v}" for k, v in r["failure_reasons"].items()))
         if s.get("leftover_reasons"):
             out.append("Left in the bins: " + ", ".join(f"{k} {v}" for k, v in s["leftover_reasons"].items()))
+    out += stop_markdown(res.get("stop_reasons"))
     return "\n".join(out) + "\n"
 
 

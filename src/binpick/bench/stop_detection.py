@@ -36,9 +36,11 @@ Say = Callable[[str], None]
 @dataclass(frozen=True)
 class StopBenchConfig:
     """The bins of the stop measurement: ``bins`` seeded bins (``seed + i``) of ``n_parts`` parts (drawn,
-    inclusive), lights taken in turn, of the recipe's parts mixed."""
+    inclusive), lights taken in turn, of ``parts`` mixed (empty: the bench's own parts; a recipe that learns
+    its parts is onboarded on these first)."""
 
     bins: int = 30
+    parts: tuple[str, ...] = ()
     n_parts: tuple[int, int] = (3, 8)
     lights: tuple[str, ...] = ("strong", "weak", "mixed")
     seed: int = 9000
@@ -89,3 +91,23 @@ def measure_stops(parts: tuple[str, ...], build: Callable[[SimCell], Pipeline], 
                                        "max": max(after) if after else None, "counts": dict(Counter(after))},
         "detail": bins,
     }
+
+
+def stop_markdown(stops: dict | None) -> list[str]:
+    """Markdown lines of a stop measurement (nothing when the bench made none)."""
+    if not stops or "false_empty" not in stops:
+        return []
+    after = stops["cycles_after_last_pickable"]
+    reasons = ", ".join(f"{k} {v}" for k, v in sorted(stops["by_reason"].items()))
+    left = ", ".join(f"{k} {v}" for k, v in sorted(stops["stopped_with_pickable_left_by_reason"].items())) or "none"
+    mean = "–" if after["mean"] is None else f"{after['mean']:.2f}"
+    return ["", f"## Stop decisions ({stops['bins']} bins of {', '.join(stops['parts'])}, "
+                f"{'/'.join(stops['lights'])} light)", "",
+            "| measure | value | target |", "|---|---|---|",
+            f"| stops | {reasons} | – |",
+            f"| stopped as bin_empty with a part the oracle could pick left | {stops['false_empty_pickable']} | 0 |",
+            f"| stopped as bin_empty with any part left | {stops['false_empty']} | – |",
+            f"| ended with a part the oracle could pick left, any stop | {stops['stopped_with_pickable_left']} "
+            f"({left}) | – |",
+            f"| cycles after the last pickable part (mean / max over {after['bins']} bins) | {mean} / "
+            f"{after['max']} | ≤ 1 |"]

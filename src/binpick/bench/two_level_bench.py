@@ -106,9 +106,11 @@ def run_two_level_bench(cfg: TwoLevelBenchConfig, say: Say = lambda _m: None) ->
     f1, f1_network = _f1(cfg, base_cell, models[cfg.onboarding.variant])
     say("§4.3: picking")
     picks = _picks(cfg, models[cfg.onboarding.variant], say)
-    say(f"stop decisions: {cfg.stops.bins} bins run to the recipe's own stop")
-    recipe_models = models[cfg.onboarding.variant]
-    stops = measure_stops((cfg.part,), lambda c: build_pipeline(c, recipe_models, cfg.recipe), cfg.stops, say=say)
+    stop_parts = cfg.stops.parts or (cfg.part,)
+    say(f"stop decisions: {cfg.stops.bins} bins of {', '.join(stop_parts)} run to the recipe's own stop")
+    recipe_models = models[cfg.onboarding.variant] if stop_parts == (cfg.part,) else onboard(
+        sim_workcell(SimCellConfig(parts=stop_parts, n_parts=1)), cfg.onboarding, stop_parts, say)
+    stops = measure_stops(stop_parts, lambda c: build_pipeline(c, recipe_models, cfg.recipe), cfg.stops, say=say)
     return {"stop_reasons": stops,
         "table1": table1, "position_error_mm": errors, "cfn_position_error_mm": cfn_errors, "f1": f1,
         "f1_network": f1_network, "picks": picks, "paper": PAPER,

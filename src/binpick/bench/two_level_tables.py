@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from binpick.bench.report_html import bars_svg, fmt_num, fmt_pct, write_bench_page
+from binpick.bench.stop_detection import stop_markdown
 
 __all__ = ["markdown_tables", "write_bench_report"]
 
@@ -58,6 +59,7 @@ def markdown_tables(res: dict) -> str:
             f"{_num(p.get('first_level_error_mm'), '{:.1f}')} / {_num(p.get('cfn_error_mm'), '{:.1f}')} | |",
             f"| time per pick (s, wall) | {_num(p['s_per_pick'])} | {pp['s_per_pick']} |",
             f"| time per pick (s, simulated) | {_num(p['sim_s_per_pick'])} | |"]
+    out += stop_markdown(res.get("stop_reasons"))
     return "\n".join(out) + "\n"
 
 

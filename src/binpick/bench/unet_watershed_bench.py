@@ -8,7 +8,7 @@
   and sorting accuracy over the picking episodes.
 * How IoU and F1 change with 20, 40, 74 and 300 training images (every size trains
   for the same number of optimiser steps as 74 images × the default epochs; half
-  as many in ``--quick``).
+  as many in the quick configuration, :meth:`UNetWatershedBenchConfig.quick`).
 
 Held-out bins are captured with another capture seed than the training bins; the
 picking episodes use seeds of their own.
@@ -37,6 +37,7 @@ from binpick.perception.instance_f1 import f1_score, match_instances
 from binpick.perception.networks import unet_classes
 from binpick.perception.watershed_instances import WatershedConfig, split_instances
 from binpick.collect.workcell import Workcell
+from binpick.errors import ConfigError
 from binpick.pipeline.cache import cache_root
 from binpick.recipes.unet_models import UNetModel, onboard_unet
 from binpick.recipes.unet_watershed import UNetWatershedConfig, build_pipeline
@@ -109,6 +110,8 @@ def run_unet_watershed_bench(cfg: UNetWatershedBenchConfig, say: Say = lambda _m
                class_accuracy=picks["class_accuracy"], picks={k: v for k, v in picks.items() if k != "records"})
     stage(res)
     say(f"stop decisions: {cfg.stops.bins} bins run to the recipe's own stop")
+    if cfg.stops.parts and set(cfg.stops.parts) != set(cfg.parts):
+        raise ConfigError(f"the stop bins' parts {cfg.stops.parts} must be the U-Net's classes {cfg.parts}")
     res["stop_reasons"] = measure_stops(cfg.parts, lambda c: build_pipeline(c, model, cfg.recipe), cfg.stops,
                                         say=say)
     stage(res)

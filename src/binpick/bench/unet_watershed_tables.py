@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from binpick.bench.report_html import bars_svg, fmt_num, fmt_pct, write_bench_page
+from binpick.bench.stop_detection import stop_markdown
 
 __all__ = ["markdown_tables", "write_bench_report"]
 
@@ -41,6 +42,7 @@ def markdown_tables(res: dict) -> str:
     out += [f"| {r['file']} | {r['tp']} | {r['fp']} | {r['fn']} | {r['f1']:.2f} |" for r in res["test"]["images"]]
     if p.get("failure_reasons"):
         out += ["", "Failed picks: " + ", ".join(f"{k} {v}" for k, v in p["failure_reasons"].items())]
+    out += stop_markdown(res.get("stop_reasons"))
     return "\n".join(out) + "\n"
 
 

@@ -1,14 +1,14 @@
 """Camera, stereo and hand–eye calibration from checkerboard photos (OpenCV), and the colour → depth
-pixel map of an RGB-D camera (seed 003 eq (1), measured in the cell: :mod:`.color_depth`).
+pixel map of an RGB-D camera (seed 003 eq (1), measured in the cell: :mod:`.color_depth`; stored:
+:mod:`.color_depth_storage`).
 
 Metres and radians throughout; OpenCV camera frame and pixel convention (see
 :mod:`binpick.geometry.camera`); ``T_a_b`` maps frame-b points to frame a.
 """
 
 from binpick.calibration.board import board_object_points, find_board_corners
-from binpick.calibration.color_depth import (
+from binpick.calibration.color_depth_storage import (
     ColorDepthCalibration,
-    calibrate_color_depth,
     load_color_depth_calibration,
     save_color_depth_calibration,
 )
@@ -32,7 +32,7 @@ from binpick.calibration.views import BoardView, SkippedView, detect_board_views
 
 __all__ = [
     "board_object_points", "find_board_corners",
-    "ColorDepthCalibration", "calibrate_color_depth", "load_color_depth_calibration", "save_color_depth_calibration",
+    "ColorDepthCalibration", "load_color_depth_calibration", "save_color_depth_calibration",
     "MIN_VIEWS", "CameraCalibration", "calibrate_camera", "calibrate_camera_from_views",
     "HAND_EYE_METHODS", "HandEyeCalibration", "calibrate_eye_to_hand", "calibrate_hand_eye",
     "normalized_corner_pairs", "radial_k1k2_lsq",

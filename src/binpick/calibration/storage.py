@@ -22,7 +22,7 @@ from binpick.geometry.camera import CameraIntrinsics
 
 __all__ = ["CalibrationFile", "save_calibration", "load_calibration", "load_intrinsics"]
 
-_FIX = "run `binpick calibrate camera` on your checkerboard photos to write it"
+_FIX = "calibrate the camera from your checkerboard photos to write it"
 
 
 @dataclass(frozen=True)
@@ -78,14 +78,15 @@ def load_calibration(path: str | os.PathLike) -> CalibrationFile:
     """
     path = Path(path)
     if not path.is_file():
-        raise CalibrationError(f"no calibration at {path}; {_FIX}")
+        raise CalibrationError(f"no calibration at {path}; {_FIX}", step="calibrate_camera", inputs={"out": path})
     try:
         fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
         opened = fs.isOpened()
     except Exception:  # OpenCV raises cv2.error or SystemError on a parse error
         opened = False
     if not opened:
-        raise CalibrationError(f"calibration at {path} is not OpenCV FileStorage YAML; {_FIX} again")
+        raise CalibrationError(f"calibration at {path} is not OpenCV FileStorage YAML; {_FIX} again",
+                               step="calibrate_camera", inputs={"out": path})
     try:
         K = fs.getNode("camera_matrix").mat()
         dist = fs.getNode("distortion_coefficients").mat()
@@ -96,11 +97,13 @@ def load_calibration(path: str | os.PathLike) -> CalibrationFile:
     missing = [k for k, v in (("camera_matrix", K), ("distortion_coefficients", dist),
                               ("image_width", width), ("image_height", height)) if v is None]
     if missing:
-        raise CalibrationError(f"calibration at {path} lacks {', '.join(missing)}; {_FIX} again")
+        raise CalibrationError(f"calibration at {path} lacks {', '.join(missing)}; {_FIX} again",
+                               step="calibrate_camera", inputs={"out": path})
     try:
         intr = CameraIntrinsics.from_dict({"K": K, "dist": np.asarray(dist).ravel(), "width": width, "height": height})
     except ValueError as e:
-        raise CalibrationError(f"calibration at {path} is invalid ({e}); {_FIX} again") from None
+        raise CalibrationError(f"calibration at {path} is invalid ({e}); {_FIX} again", step="calibrate_camera",
+                               inputs={"out": path}) from None
     return CalibrationFile(intr, float("nan") if rms is None else rms, k1, k2)
 
 

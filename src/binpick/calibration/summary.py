@@ -1,4 +1,4 @@
-"""The JSON summary of a camera calibration (what ``binpick calibrate camera --json`` prints)."""
+"""The JSON summary of a camera calibration (what the CLI's camera calibration writes as JSON)."""
 
 from __future__ import annotations
 

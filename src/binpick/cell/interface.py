@@ -8,8 +8,8 @@ frames follow OpenCV: x right, y down, z along the optical axis.
 
 The tool is a suction cup or a parallel-jaw gripper (``tool_kind``); the tool
 frame's +z points out of the tool, and a jaw closes along its x axis. A call
-meant for the other tool raises ConfigError naming the fix
-(``--set tool.kind=jaw`` / ``--set tool.kind=suction``).
+meant for the other tool raises ConfigError naming the fix (the cell setting
+``tool.kind=jaw`` / ``tool.kind=suction``, also as the error's ``hint``).
 """
 
 from __future__ import annotations
@@ -116,7 +116,8 @@ class Cell(Protocol):
     def set_suction(self, on: bool) -> None: ...
 
     def vacuum_sealed(self) -> bool:
-        """True when the cup holds a vacuum: it sits flat and sealed on a surface."""
+        """True when the cup holds a vacuum on a part: it sits flat and sealed on it (the simulated cell's
+        switch reads the bare bin floor as unsealed; a real switch may not)."""
         ...
 
     def set_jaw_opening(self, width_m: float) -> None:

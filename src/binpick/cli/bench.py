@@ -76,7 +76,7 @@ def models(
 
 
 @bench_app.command("two-level")
-@friendly_errors
+@friendly_errors(bench="--set")
 def two_level(
     json_out: Annotated[Path, typer.Option("--json", help="Where to write the results.")],
     quick: Annotated[bool, typer.Option("--quick", help="Fewer trials (finishes within 15 minutes).")] = False,
@@ -103,7 +103,7 @@ def two_level(
 
 
 @bench_app.command("unet-watershed")
-@friendly_errors
+@friendly_errors(bench="--set")
 def unet_watershed(
     json_out: Annotated[Path, typer.Option("--json", help="Where to write the results.")],
     quick: Annotated[bool, typer.Option("--quick", help="Fewer sizes, bins and picks (within 15 minutes).")] = False,
@@ -116,7 +116,7 @@ def unet_watershed(
 
 
 @bench_app.command("pose-hierarchy")
-@friendly_errors
+@friendly_errors(bench="--set")
 def pose_hierarchy(
     json_out: Annotated[Path, typer.Option("--json", help="Where to write the results.")],
     quick: Annotated[bool, typer.Option("--quick", help="Small captures, short training, few bins (within 15 "
@@ -130,7 +130,7 @@ def pose_hierarchy(
 
 
 @bench_app.command("selfsup-grasp")
-@friendly_errors
+@friendly_errors(bench="--set")
 def selfsup_grasp(
     json_out: Annotated[Path, typer.Option("--json", help="Where to write the results.")],
     quick: Annotated[bool, typer.Option("--quick", help="Small captures, short training, few scenes (within 15 "

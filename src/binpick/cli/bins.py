@@ -7,14 +7,14 @@ from typing import Annotated
 
 import typer
 
-from binpick.cli.common import PartOpt, console, ensure_offscreen_gl, friendly_errors, results
+from binpick.cli.common import PART_OPTION, PartOpt, console, ensure_offscreen_gl, friendly_errors, results
 
 bins_app = typer.Typer(help="Labelled overhead RGB-D bin images: captured in the cell or imported from annotations.",
                        no_args_is_help=True)
 
 
 @bins_app.command("capture")
-@friendly_errors
+@friendly_errors(capture="--set", options=PART_OPTION)
 def capture(
     out: Annotated[Path, typer.Option("--out", help="Dataset folder (an interrupted run resumes).")],
     images: Annotated[int, typer.Option("--images", help="Bins to capture (seed 002: 74).")] = 74,
@@ -38,7 +38,7 @@ def capture(
 
 
 @bins_app.command("import")
-@friendly_errors
+@friendly_errors(options={("annotations", "classes"): "--classes"})
 def import_(
     images: Annotated[Path, typer.Option("--images", help="Folder of the annotated RGB images.")],
     annotations: Annotated[Path, typer.Option(

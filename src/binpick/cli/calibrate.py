@@ -157,7 +157,7 @@ def handeye(
 
 
 @calibrate_app.command("color-depth")
-@friendly_errors
+@friendly_errors(cell="--set")
 def color_depth(
     out: Annotated[Path, typer.Option("--out", help="JSON file to write the map (l_x, l_y, b_x, b_y) to.")],
     camera: Annotated[str, typer.Option("--camera", help="The RGB-D camera of the cell.")] = "overhead",
@@ -175,19 +175,19 @@ def color_depth(
     ensure_offscreen_gl()
     import dataclasses
 
-    from binpick.calibration.color_depth import (
-        calibrate_color_depth,
-        save_color_depth_calibration,
-    )
+    from binpick.calibration.color_depth_storage import save_color_depth_calibration
     from binpick.cell.sim.cell import SimCell
     from binpick.cell.sim.config import SimCellConfig
+    from binpick.cell.sim.stager import SimStager
+    from binpick.collect.color_depth_views import calibrate_color_depth
     from binpick.config_override import apply_overrides
 
     cfg = apply_overrides(dataclasses.replace(SimCellConfig(), n_parts=0), list(overrides or []))
     cell = SimCell(cfg)
     try:
         with console.status(f"measuring the plate at {measurements} placements…"):
-            cal = calibrate_color_depth(cell, camera, measurements, method, seed=seed, tilt_deg=tilt_deg)
+            cal = calibrate_color_depth(cell, SimStager(cell), camera, measurements, method, seed=seed,
+                                        tilt_deg=tilt_deg)
     finally:
         cell.rig.close()
     save_color_depth_calibration(out, cal)

@@ -16,12 +16,12 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from binpick.cli.common import console, ensure_offscreen_gl, friendly_errors, percent, results
+from binpick.cli.common import PART_OPTION, console, ensure_offscreen_gl, friendly_errors, percent, results
 
 DEMO_PART = "cuboid"
 
 
-@friendly_errors
+@friendly_errors(options=PART_OPTION)
 def demo(
     parts: Annotated[int, typer.Option("--parts", help="Parts in the bin.")] = 12,
     part: Annotated[str, typer.Option("--part", help="Part type: a built-in name or an STL/OBJ path.")] = DEMO_PART,

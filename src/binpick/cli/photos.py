@@ -11,7 +11,7 @@ import typer
 from binpick.cli.common import PartOpt, SeedOpt, SetOpt, console, ensure_offscreen_gl, friendly_errors, results
 
 
-@friendly_errors
+@friendly_errors(cell="--set")
 def photos(
     out: Annotated[Path, typer.Option("--out", help="Output folder.")],
     light: Annotated[
@@ -37,7 +37,8 @@ def photos(
     checkerboard views, all from the cell's cameras."""
     ensure_offscreen_gl()
     from binpick.cell.sim.config import SimCellConfig
-    from binpick.cell.sim.photo_session import PhotoSessionConfig, shoot_photos
+    from binpick.cell.sim.photo_config import PhotoSessionConfig
+    from binpick.cell.sim.photo_session import shoot_photos
     from binpick.config_override import apply_overrides
 
     lights = {"lights": tuple(light)} if light else {}  # default: strong and weak

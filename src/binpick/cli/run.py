@@ -8,11 +8,11 @@ from typing import Annotated
 
 import typer
 
-from binpick.cli.common import (ContaminationOpt, LightOpt, PartOpt, PartsOpt, SeedOpt, cell_config, console,
-                                ensure_offscreen_gl, friendly_errors, percent, results)
+from binpick.cli.common import (PART_OPTION, ContaminationOpt, LightOpt, PartOpt, PartsOpt, SeedOpt, cell_config,
+                                console, ensure_offscreen_gl, friendly_errors, percent, results)
 
 
-@friendly_errors
+@friendly_errors(cell="--cell", recipe="--set", options=PART_OPTION)
 def run(
     json_out: Annotated[Path, typer.Option("--json", help="Where to write the run's JSON report.")],
     recipe: Annotated[str, typer.Option("--recipe", help="Recipe: two-level, unet-watershed, pose-hierarchy, "

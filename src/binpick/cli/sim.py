@@ -9,6 +9,7 @@ from typing import Annotated
 import typer
 
 from binpick.cli.common import (
+    PART_OPTION,
     ContaminationOpt,
     LightOpt,
     PartOpt,
@@ -30,7 +31,7 @@ POLICIES = ("oracle",)
 
 
 @sim_app.command("pick")
-@friendly_errors
+@friendly_errors(cell="--set", options=PART_OPTION)
 def pick(
     json_out: Annotated[Path, typer.Option("--json", help="Where to write the run's JSON report.")],
     policy: Annotated[str, typer.Option("--policy", help="Picking policy: oracle.")] = "oracle",
@@ -61,7 +62,7 @@ def pick(
 
 
 @sim_app.command("snapshot")
-@friendly_errors
+@friendly_errors(cell="--set", options=PART_OPTION)
 def snapshot(
     out: Annotated[Path, typer.Option("--out", help="Output folder.")],
     parts: PartsOpt = 12,

@@ -10,7 +10,7 @@ import typer
 from binpick.cli.common import friendly_errors, results
 
 
-@friendly_errors
+@friendly_errors(training="--set")
 def train(
     kind: Annotated[str, typer.Argument(help="Model kind: locator (CFN, level-1 data), segmenter (U-Net, level 2), unet (5-class, "
                                                   "`binpick bins`), normal, position, occlusion (seed 001), grasp (seed 003).")],

@@ -8,7 +8,7 @@ its outline is a colour edge (white plate over the dark bin) and a depth step.
 Each view places it elsewhere, at another distance
 (:func:`~binpick.calibration.color_depth.target_poses`), and finds its four
 corners in both images; :func:`calibrate_color_depth` fits eq (1) to all of
-them. The finding and fitting are :mod:`binpick.calibration.color_depth`'s.
+them. The finding is :mod:`binpick.calibration.color_depth_rectangle`'s.
 
 Frames and units: base frame, metres; colour pixels undistorted, depth pixels
 as delivered.
@@ -21,13 +21,9 @@ from typing import Literal
 
 import numpy as np
 
-from binpick.calibration.color_depth import (
-    ColorDepthCalibration,
-    RectangleView,
-    find_rectangle_color,
-    find_rectangle_depth,
-    target_poses,
-)
+from binpick.calibration.color_depth import RectangleView, target_poses
+from binpick.calibration.color_depth_rectangle import find_rectangle_color, find_rectangle_depth
+from binpick.calibration.color_depth_storage import ColorDepthCalibration
 from binpick.cell.interface import Cell, depth_intrinsics
 from binpick.collect.stager import Stager
 from binpick.errors import ConfigError
@@ -78,12 +74,13 @@ def rectangle_views(cell: Cell, stager: Stager, camera: str = "overhead", n_meas
     frame = cell.capture(camera)
     if frame.depth_m is None:
         raise ConfigError(f"camera {camera!r} gives no depth: the colour-depth map is of an RGB-D camera "
-                          f"(set has_depth of camera {camera!r} in the cell's cameras)")
+                          f"(set has_depth of camera {camera!r} in the cell's cameras)",
+                          setting=(f"cameras.{camera}.has_depth", "true"))
     depth_intr = depth_intrinsics(frame)
     if depth_intr is frame.intrinsics:
         raise ConfigError(f"camera {camera!r} has no separate depth sensor: its depth is registered to the colour "
                           f"pixels and needs no map; give it one with depth_size_px of camera {camera!r} in the "
-                          "cell's cameras (e.g. [512, 424])")
+                          "cell's cameras (e.g. 512,424)", setting=(f"cameras.{camera}.depth_size_px", "512,424"))
     color = color_intrinsics or frame.intrinsics
     valid = frame.depth_m[np.isfinite(frame.depth_m) & (frame.depth_m > 0)]
     background = float(np.percentile(valid, 5)) if valid.size else 10.0

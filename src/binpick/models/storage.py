@@ -60,7 +60,8 @@ def read_model_info(model_dir: Path) -> dict[str, Any]:
     """
     path = Path(model_dir) / INFO
     if not path.is_file():
-        raise DatasetError(f"{model_dir} has no {INFO}: train a model there first (`binpick train …`)")
+        raise DatasetError(f"{model_dir} has no {INFO}: train a model there first", step="train",
+                           inputs={"out": model_dir})
     try:
         info = json.loads(path.read_text())
     except (OSError, ValueError):

@@ -61,7 +61,8 @@ def score_patches(predictor: Predictor, patches: np.ndarray, batch_size: int = 2
     info_out = predictor.info.get("output")
     if info_out != GRASP_OUTPUT:
         raise ConfigError(f"the predictor's model {predictor.name!r} gives {info_out!r} outputs, not the grasp "
-                          f"network's per-angle logits: load a model trained with `binpick train grasp`")
+                          f"network's per-angle logits: load a model trained as the grasp kind", step="train",
+                          inputs={"kind": "grasp"})
     p = np.asarray(patches)
     if p.ndim != 4 or p.shape[3] != 3 or p.shape[1] != p.shape[2] or p.dtype != np.uint8:
         raise ImageError(f"patches must be (N, S, S, 3) uint8 RGB, got {p.shape} {p.dtype}")

@@ -11,19 +11,20 @@ Stages read the cell only through :class:`~binpick.cell.interface.Cell`; nothing
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from binpick.cell.interface import Cell, Frame
+from binpick.collect.workcell import Workcell
 from binpick.control.suction_pick import PickOutcome
 from binpick.pipeline.avoid import AvoidList
 from binpick.pipeline.candidate import Candidate
 
 __all__ = ["StageContext", "Perception", "Rejection", "Look", "Perceive", "Sense", "Refine", "Execute",
-           "EmptyCheck", "PickOutcome"]
+           "EmptyCheck", "Onboard", "PickOutcome"]
 
 Scalar = float | int | bool | str | None
 
@@ -159,3 +160,11 @@ class EmptyCheck(Protocol):
     ``(empty, one line saying what was compared)``. May move the arm out of a camera's view."""
 
     def is_empty(self, ctx: StageContext) -> tuple[bool, str]: ...
+
+
+@runtime_checkable
+class Onboard(Protocol):
+    """A cell (its description keys the cache; its stager, labels and photographer collect the data) and
+    the parts → the recipe's artefacts, from the cache or made now (:mod:`binpick.pipeline.cache`)."""
+
+    def __call__(self, work: Workcell, cfg: object, parts: tuple[str, ...], say: Callable[[str], None]) -> object: ...

@@ -8,10 +8,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from binpick.cell.interface import Cell
-from binpick.collect.workcell import Workcell
 from binpick.config_override import apply_overrides
 from binpick.errors import UnknownNameError
 from binpick.pipeline.pipeline import Pipeline
+from binpick.pipeline.stages import Onboard
 
 __all__ = ["RECIPES", "get_recipe", "RecipeEntry", "CellNeeds", "JAW_PARTS", "POSE_PART"]
 
@@ -34,7 +34,7 @@ class RecipeEntry:
     """One recipe.
 
     Attributes:
-        config_type: its configuration dataclass (``--set`` overrides apply to it).
+        config_type: its configuration dataclass (``key=value`` overrides apply to it).
         onboard: ``(workcell, config, parts, say) → models`` (cached).
         build: ``(cell, models, config) → Pipeline``.
         default_parts: what a run puts in the bin when no part is named.
@@ -45,7 +45,7 @@ class RecipeEntry:
     seed_paper: str
     summary: str
     config_type: type
-    onboard: Callable[[Workcell, Any, tuple[str, ...], Say], Any]
+    onboard: Onboard
     build: Callable[[Cell, Any, Any], Pipeline]
     default_parts: tuple[str, ...] = ("cuboid",)
     needs: CellNeeds = CellNeeds()

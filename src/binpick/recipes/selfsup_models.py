@@ -79,7 +79,7 @@ class SelfSupModels:
 
     def color_depth_map(self):
         """The calibrated :class:`~binpick.geometry.color_depth_map.ColorDepthMap`, None without one."""
-        from binpick.calibration.color_depth import load_color_depth_calibration
+        from binpick.calibration.color_depth_storage import load_color_depth_calibration
 
         return load_color_depth_calibration(self.color_depth).cmap if self.color_depth.is_file() else None
 
@@ -104,14 +104,15 @@ def selfsup_key(work: Workcell, parts: tuple[str, ...], cfg: SelfSupOnboardingCo
     desc = work.cell.describe()
     if desc.tool.kind != "jaw":
         raise ConfigError(f"recipe selfsup-grasp grasps with the parallel-jaw tool, the cell has "
-                          f"{desc.tool.kind!r}: give the cell the jaw gripper (tool.kind=jaw)")
+                          f"{desc.tool.kind!r}: give the cell the jaw gripper (tool.kind=jaw)",
+                          setting=("tool.kind", "jaw"))
     return {"cell": desc.identity(), "parts": [part_identity(p) for p in parts],
             "onboarding": dataclasses.asdict(cfg)}
 
 
 def _calibrate_color_depth(models: SelfSupModels, work: Workcell, say: Say) -> None:
     """Eq (1) over the empty bin, if the overhead camera has a depth sensor of its own."""
-    from binpick.calibration.color_depth import save_color_depth_calibration
+    from binpick.calibration.color_depth_storage import save_color_depth_calibration
     from binpick.collect.color_depth_views import calibrate_color_depth
 
     overhead = work.cell.describe().camera("overhead")

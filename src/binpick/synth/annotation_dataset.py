@@ -50,7 +50,8 @@ def import_annotations(images_dir: Path, annotations: Path, out_dir: Path, class
     Returns the manifest (``n_samples``, ``skipped``: file → reason).
     """
     if not classes:
-        raise ConfigError("give the object class names, in label order (e.g. --classes cuboid,octagonal_prism)")
+        raise ConfigError("give the object class names, in label order (classes, e.g. cuboid,octagonal_prism)",
+                          setting=("classes", "cuboid,octagonal_prism"), scope="annotations")
     images_dir, out = Path(images_dir), Path(out_dir)
     class_ids = {c: k + 1 for k, c in enumerate(classes)}
     labels, skipped = [], {}

@@ -74,8 +74,9 @@ def prepare_job(
         ImageError, DatasetError, ConfigError: bad inputs (one line, naming the input and the fix).
     """
     if camera is None and not no_distortion:
-        raise CalibrationError("no camera calibration (k1, k2) given: calibrate the camera first, "
-                               "or pass --no-distortion (no_distortion=True) to use mu = 1")
+        raise CalibrationError("no camera calibration (k1, k2) given: calibrate the camera first, or synthesise "
+                               "without distortion (no_distortion=true) to use mu = 1",
+                               setting=("no_distortion", "true"), scope="synthesis")
     if len(view_size_m) != 2 or not all(np.isfinite(v) and v > 0 for v in view_size_m):
         raise ConfigError(f"view_size_m must be (w_back, h_back) in metres, both > 0, got {view_size_m!r}")
     view = (float(view_size_m[0]), float(view_size_m[1]))

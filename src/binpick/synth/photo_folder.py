@@ -15,7 +15,7 @@ there is one (B: weak), else ``strong``, else the first by name. A dataset
 variant (A–D, :mod:`binpick.synth.variants`) picks the backgrounds and whether
 the interferents are used; a folder without ``interferents/`` still makes
 variant D, with stains only and a warning. Metric sizes come from the calibration's
-focal length and the plane distance; without a calibration (``--no-distortion``)
+focal length and the plane distance; without a calibration (``no_distortion``)
 a nominal 1 mm per pixel is used — harmless, since η only needs the ratio of
 part to background, both measured with the same scale.
 """
@@ -83,8 +83,8 @@ def load_photo_folder(photos: Path, level: int, calibration: CameraIntrinsics | 
     cut_camera, bg_cameras = LEVEL_CAMERAS[level]
     backgrounds = tuple(p for cam in bg_cameras for p in sorted((photos / "backgrounds" / cam).glob("*.png")))
     if not backgrounds:
-        raise DatasetError(f"no backgrounds under {photos}/backgrounds/{cut_camera}/; shoot them with "
-                           "`binpick photos --out {photos}` or add <light>.png files there")
+        raise DatasetError(f"no backgrounds under {photos}/backgrounds/{cut_camera}/; shoot the photo folder "
+                           "there or add <light>.png files", step="photograph", inputs={"out": photos})
     warnings: list[str] = []
     if v is not None:
         backgrounds, warnings = select_backgrounds(backgrounds, v)
@@ -116,7 +116,8 @@ def load_photo_folder(photos: Path, level: int, calibration: CameraIntrinsics | 
                                   d.name if k == 0 else f"{d.name}/{photo.relative_to(d).with_suffix('')}"))
         names[class_id] = d.name
     if not parts:
-        raise DatasetError(f"no part photos under {photos}/parts/<part>/; shoot them with `binpick photos`")
+        raise DatasetError(f"no part photos under {photos}/parts/<part>/; shoot the photo folder there",
+                           step="photograph", inputs={"out": photos})
     interferents: list[InterferentSpec] = []
     if v is None or v.wants_interferents:
         interferents, skipped = _load_interferents(photos, cut_camera, prefer, m_per_px)

@@ -135,7 +135,8 @@ def intrinsics_for_size(intr: CameraIntrinsics, width: int, height: int, name: s
     if abs(sx / sy - 1.0) > 0.01:
         raise CalibrationError(
             f"{name} is {width}x{height} px but the calibration is for {intr.width}x{intr.height} px "
-            "(different aspect ratio): calibrate the camera that took the backgrounds or pass --no-distortion"
+            "(different aspect ratio): calibrate the camera that took the backgrounds, or synthesise without "
+            "distortion (no_distortion=true)", setting=("no_distortion", "true"), scope="synthesis"
         )
     return dataclasses.replace(intr, width=width, height=height, fx=intr.fx * sx, fy=intr.fy * sy,
                                cx=(intr.cx + 0.5) * sx - 0.5, cy=(intr.cy + 0.5) * sy - 0.5)

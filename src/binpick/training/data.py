@@ -52,19 +52,20 @@ def read_index(data_dir: Path, max_samples: int | None = None) -> DatasetIndex:
         DatasetError: missing folder, manifest or labels; an unfinished synthesis run.
     """
     root = Path(data_dir)
-    fix = f"create it with `binpick synth --photos PHOTOS --out {root}`"
+    fix = "synthesise it there from a photo folder"
     if not root.is_dir():
-        raise DatasetError(f"dataset folder {root} does not exist: {fix}")
+        raise DatasetError(f"dataset folder {root} does not exist: {fix}", step="synthesise", inputs={"out": root})
     mpath, lpath = root / "manifest.json", root / "labels.jsonl"
     if not mpath.is_file():
-        raise DatasetError(f"{root} has no manifest.json, so it is not a binpick dataset: {fix}")
+        raise DatasetError(f"{root} has no manifest.json, so it is not a binpick dataset: {fix}", step="synthesise",
+                           inputs={"out": root})
     try:
         manifest = json.loads(mpath.read_text())
     except (OSError, ValueError):
         raise DatasetError(f"{mpath} is unreadable: synthesise the dataset again") from None
     if not manifest.get("complete", False) or not lpath.is_file():
-        raise DatasetError(f"{root} is an unfinished synthesis run: rerun the same `binpick synth` command "
-                           "to finish it")
+        raise DatasetError(f"{root} is an unfinished synthesis run: run the same synthesis again to finish it",
+                           step="synthesise", inputs={"out": root})
     lines = [ln for ln in lpath.read_text().splitlines() if ln.strip()]
     if max_samples is not None:
         lines = lines[:max_samples]
@@ -107,8 +108,8 @@ def load_masks(index: DatasetIndex, size: tuple[int, int]) -> np.ndarray:
         DatasetError: the dataset has no masks (series 1 without ``write_masks``).
     """
     if "mask" not in index.labels[0]:
-        raise DatasetError(f"{index.root} has no masks: the segmenter trains on a level-2 dataset "
-                           "(`binpick synth --level 2`)")
+        raise DatasetError(f"{index.root} has no masks: the segmenter trains on a level-2 dataset (synthesise "
+                           "one at level 2)", step="synthesise", inputs={"level": 2})
 
     def one(label: dict[str, Any]) -> np.ndarray:
         m = _read(index.root / label["mask"], cv2.IMREAD_UNCHANGED)
@@ -121,7 +122,7 @@ def load_points(index: DatasetIndex) -> np.ndarray:
     """``(N, 2)`` float32 paste points ``(m, n)`` in [0, 1]² of the primary part (series 1)."""
     if "label_mn" not in index.labels[0]:
         raise DatasetError(f"{index.root} has no (m, n) labels: the locator trains on a level-1 dataset "
-                           "(`binpick synth --level 1`)")
+                           "(synthesise one at level 1)", step="synthesise", inputs={"level": 1})
     return np.asarray([lb["label_mn"] for lb in index.labels], np.float32)
 
 

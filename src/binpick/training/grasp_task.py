@@ -102,8 +102,8 @@ def parse_grasp_label(label: dict[str, Any], line: int) -> tuple[int, int, bool]
 def _square_input(config: TrainConfig) -> int:
     w, h = config.input_size
     if w != h:
-        raise ConfigError(f"the grasp network takes square patches; input_size is {w}x{h}: "
-                          f"use --set input_size={w},{w}")
+        raise ConfigError(f"the grasp network takes square patches; input_size is {w}x{h}: make it square "
+                          f"(input_size={w},{w})", setting=("input_size", f"{w},{w}"), scope="training")
     return w
 
 

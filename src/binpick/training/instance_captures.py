@@ -38,7 +38,8 @@ def load_instance_captures(data_dir: Path, size: tuple[int, int], min_pixels: in
     """
     index = read_index(data_dir, max_samples)
     if "instances" not in index.labels[0] or "instance_class" not in index.labels[0]:
-        raise DatasetError(f"{data_dir} has no instance images: capture bins with `binpick bins capture`")
+        raise DatasetError(f"{data_dir} has no instance images: capture labelled bins into it first",
+                           step="capture_bins", inputs={"out": data_dir})
     targets = []
     for label in index.labels:
         ids = cv2.imread(str(index.root / label["instances"]), cv2.IMREAD_UNCHANGED)

@@ -74,8 +74,8 @@ _FIX = "capture one with binpick.collect.pose_captures.capture_pose_dataset"
 def _square_input(config: TrainConfig) -> int:
     w, h = config.input_size
     if w != h:
-        raise ConfigError(f"the pose and occlusion CNNs take square patches; input_size is {w}x{h}: "
-                          f"use --set input_size={w},{w}")
+        raise ConfigError(f"the pose and occlusion CNNs take square patches; input_size is {w}x{h}: make it "
+                          f"square (input_size={w},{w})", setting=("input_size", f"{w},{w}"), scope="training")
     return w
 
 

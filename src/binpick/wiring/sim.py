@@ -24,13 +24,14 @@ Kinect: 512 × 424 depth under 1920 × 1080 colour)."""
 
 
 class SimPhotographer:
-    """Shoots a :class:`PhotoRequest` in the simulated cell (:mod:`binpick.cell.sim.photo_session`)."""
+    """Shoots a :class:`PhotoRequest` in the simulated cell (:func:`binpick.cell.sim.photo_session.shoot_photos`)."""
 
     def __init__(self, cell_cfg: SimCellConfig) -> None:
         self.cell_cfg = cell_cfg
 
     def __call__(self, out_dir: Path, request: PhotoRequest, progress: Callable[[str], None]) -> None:
-        from binpick.cell.sim.photo_session import PhotoSessionConfig, shoot_photos
+        from binpick.cell.sim.photo_config import PhotoSessionConfig
+        from binpick.cell.sim.photo_session import shoot_photos
 
         session = PhotoSessionConfig(lights=request.lights, parts=request.parts, board_views=request.board_views,
                                      seed=request.seed, backgrounds=request.backgrounds,

@@ -5,7 +5,8 @@ import json
 import cv2
 import numpy as np
 
-from binpick.cell.sim.photo_session import PhotoSessionConfig, shoot_photos
+from binpick.cell.sim.photo_config import PhotoSessionConfig
+from binpick.cell.sim.photo_session import shoot_photos
 
 
 def test_photo_session_writes_backgrounds_parts_and_board_views(tmp_path):

@@ -1,6 +1,6 @@
 """The embedded MuJoCo picking cell: arm, suction cup or parallel-jaw gripper, cameras, lights, a bin of parts.
 
-The tool is chosen in the config (``tool.kind``, ``--set tool.kind=jaw``). Each
+The tool is chosen in the config (the cell setting ``tool.kind``, e.g. ``jaw``). Each
 tool answers its own calls (suction: ``set_suction``, ``vacuum_sealed``,
 ``move_tool_until_sealed``; jaw: ``set_jaw_opening``, ``open_jaws``,
 ``close_jaws``, ``jaw_opening_m``, ``grip_held``); the other tool's calls raise
@@ -13,16 +13,12 @@ oracle and the benchmarks, :class:`binpick.cell.truth.GroundTruthSource`.
 from __future__ import annotations
 
 import dataclasses
-import logging
-import re
 
 import mujoco
 import numpy as np
 
-from binpick.cell.description import BinRegion, CameraModel, CellDescription, ToolDescription
+from binpick.cell.description import CellDescription
 from binpick.cell.interface import Frame
-from binpick.cell.sim import ground_truth
-from binpick.cell.sim.board import BoardSpec, board_corners_world, place_board
 from binpick.cell.sim.config import CAMERA_NAMES, SimCellConfig
 from binpick.cell.sim.faults import bump_velocities, corrupt_frame
 from binpick.cell.sim.ik import ArmIK
@@ -31,32 +27,32 @@ from binpick.cell.sim.lens import add_depth_noise, add_sensor_noise
 from binpick.cell.sim.lights import apply_light_preset, set_ring_light
 from binpick.cell.sim.model_index import ModelIndex, index_model
 from binpick.cell.sim.motion import ArmMotion
-from binpick.cell.sim.parts import PartGeometry, load_part
-from binpick.cell.sim.render import CameraRig, camera_setup
+from binpick.cell.sim.part_types import load_part_types
+from binpick.cell.sim.photo_staging import PhotoStaging
+from binpick.cell.sim.render import CameraRig, CameraSetup, camera_setup
 from binpick.cell.sim.scene_xml import scene_xml
+from binpick.cell.sim.sim_description import sim_description
 from binpick.cell.sim.spawn import layered_drop_poses, slots_per_layer
 from binpick.cell.sim.suction_cup import SuctionCup
+from binpick.cell.sim.truth_queries import GroundTruthQueries
 from binpick.cell.sim.workspace_layout import cell_workspace, in_box_xy
-from binpick.cell.truth import GraspCandidate, PartState, Visibility
 from binpick.cell.workspace import WorkspaceLimits
 from binpick.errors import ConfigError, UnknownNameError, WorkspaceViolationError
-from binpick.geometry.camera import project_points
-from binpick.geometry.transforms import R_from_quat_wxyz, invert_T, transform_points
-
-log = logging.getLogger(__name__)
-
-FOOTPRINT_MARGIN_M = 0.002
-CORNER_CLEARANCE_PX = 6
 
 
-class SimCell:
-    """A simulated cell episode; ``reset(seed)`` starts a fresh bin."""
+class SimCell(GroundTruthQueries, PhotoStaging):
+    """A simulated cell episode; ``reset(seed)`` starts a fresh bin.
+
+    The Cell calls are here; the ground-truth queries come from :class:`GroundTruthQueries`
+    (:mod:`binpick.cell.sim.truth_queries`), the board and part staging for photos from
+    :class:`PhotoStaging` (:mod:`binpick.cell.sim.photo_staging`).
+    """
 
     def __init__(self, config: SimCellConfig | None = None) -> None:
         self.config = config or SimCellConfig()
         self.tool = self.config.tool
-        self.part_types = _load_part_types(self.config.parts, self.tool.cup_radius_m,
-                                           warn_unpickable=self.tool.kind == "suction")
+        self.part_types = load_part_types(self.config.parts, self.tool.cup_radius_m,
+                                          warn_unpickable=self.tool.kind == "suction")
         self.setups = {c.name: camera_setup(c) for c in self.config.cameras}
         self.ik = ArmIK(self.tool)
         self._workspace = cell_workspace(self.config.bin, self.tool)
@@ -165,7 +161,9 @@ class SimCell:
         """The cameras as configured (the simulator's own models: a real cell reports its calibration),
         the tool, the bin and the tray."""
         if self._description is None:
-            self._description = sim_description(self)
+            mujoco.mj_forward(self.model, self.data)
+            poses = {n: self.rig.T_world_camera(self.data, n) for n in self.camera_names}
+            self._description = sim_description(self.config, self.setups, poses, self.motion.measured_tool_pose())
         return self._description
 
     def capture(self, camera: str) -> Frame:
@@ -264,114 +262,8 @@ class SimCell:
     def time_s(self) -> float:
         return float(self.data.time)
 
-    # ---------------------------------------------------------- ground truth
-    def part_states(self) -> tuple[PartState, ...]:
-        return tuple(
-            PartState(pid, self.part_kind[pid], ground_truth.part_pose(self.data, self.index, pid), self.status[pid])
-            for pid in self.index.part_ids
-        )
-
-    def grasp_candidates(self) -> tuple[GraspCandidate, ...]:
-        """Suction sites (the cup's footprint checked), whatever the tool: no jaw grasps yet."""
-        geo = {pid: self.part_types[self.part_kind[pid]] for pid in self.index.part_ids}
-        held = self.held_part()
-        live = [p for p in self._live_parts() if p != held]
-        # The footprint checked is the cup plus a few millimetres: a lip that only
-        # just fits leaks as soon as the part shifts under it.
-        footprint = self.tool.cup_radius_m + FOOTPRINT_MARGIN_M
-        return ground_truth.grasp_candidates(self.model, self.data, self.index, geo, live, footprint)
-
-    def held_part(self) -> int | None:
-        """Ground truth: the part held by the vacuum, or squeezed by both jaws (the grip check)."""
-        return self.cup.held if self.cup is not None else self.jaw.held_part()
-
-    def part_surface_points(self, part_id: int) -> np.ndarray:
-        T = ground_truth.part_pose(self.data, self.index, part_id)
-        return self.part_types[self.part_kind[part_id]].visual_vertices @ T[:3, :3].T + T[:3, 3]
-
-    def covered_fractions(self) -> dict[int, float]:
-        vis, _ = self.visibility("overhead")
-        return {pid: 1.0 - v.visible_fraction if v.unoccluded_px else 1.0 for pid, v in vis.items()}
-
-    def safety_counters(self) -> dict[str, int]:
-        """Measured tool excursions outside the limits, and moves the limits refused."""
-        return {"workspace_violations": self.workspace_violations, "refused_moves": self.refused_moves}
-
-    def visibility(self, camera: str) -> tuple[dict[int, Visibility], np.ndarray]:
-        self._setup(camera)
-        mujoco.mj_forward(self.model, self.data)
-        return ground_truth.visibility(self.model, self.data, self.index, self.rig, camera, self._live_parts())
-
-    def render_truth(self, camera: str) -> dict[str, np.ndarray]:
-        """Noise- and fault-free RGB, depth (m) and instance ids of one camera, all lined up with the RGB
-        (also for a camera with a separate depth sensor, whose own image ``capture`` gives)."""
-        self._setup(camera)
-        mujoco.mj_forward(self.model, self.data)
-        return {
-            "rgb": self.rig.rgb(self.data, camera),
-            "depth_m": self.rig.depth_m(self.data, camera),
-            "instances": self.rig.instances(self.data, camera),
-        }
-
-    # ------------------------------------------------------------- staging
-    def show_board(self, T_world_board: np.ndarray | None) -> None:
-        """Place the calibration board (None: out of sight). Board frame: see ``board.py``."""
-        place_board(self.model, self.data, T_world_board)
-
-    @property
-    def board_size_m(self) -> tuple[float, float]:
-        """``(x, y)`` outline of the calibration board's white backing plate (its squares and margin), metres."""
-        spec = BoardSpec()
-        return (spec.size_m[0] + 2 * spec.margin_m, spec.size_m[1] + 2 * spec.margin_m)
-
-    def board_unobstructed(self, camera: str) -> bool:
-        """Whether every inner corner of the shown board is in view and not hidden (by the robot,
-        a part…): the check a user makes by eye before keeping a calibration shot."""
-        mujoco.mj_forward(self.model, self.data)
-        frame_T = self.rig.T_world_camera(self.data, camera)
-        corners = board_corners_world(self.model, self.data, BoardSpec())
-        uv = project_points(transform_points(invert_T(frame_T), corners), self.setups[camera].intrinsics)
-        ids = self.rig.geom_ids(self.data, camera)
-        h, w = ids.shape
-        if not np.all(np.isfinite(uv)) or uv.min() < 3 or uv[:, 0].max() > w - 4 or uv[:, 1].max() > h - 4:
-            return False
-        board_geom = self.model.geom("board_squares").id
-        px = np.round(uv).astype(int)
-        r = CORNER_CLEARANCE_PX  # the detector's refinement window must see nothing but the board
-        if px.min() < r or px[:, 0].max() >= w - r or px[:, 1].max() >= h - r:
-            return False
-        offsets = np.arange(-r, r + 1)
-        rows = px[:, 1, None, None] + offsets[None, :, None]
-        cols = px[:, 0, None, None] + offsets[None, None, :]
-        return bool(np.all(ids[rows, cols] == board_geom))
-
-    def place_part(self, pid: int, xy_m: tuple[float, float], yaw_rad: float = 0.0,
-                   quat_wxyz: np.ndarray | None = None) -> None:
-        """Lay a part at ``xy_m`` just above the bin floor and let it settle (photo staging).
-
-        Its z axis points up, turned by ``yaw_rad``; or it has the orientation ``quat_wxyz``
-        and falls onto whichever face that leads to.
-        """
-        geo = self.part_types[self.part_kind[pid]]
-        settle_s = 1.5 if quat_wxyz is None else 3.0  # a tipped part rolls onto a face first
-        if quat_wxyz is None:
-            quat_wxyz = np.array([np.cos(yaw_rad / 2), 0.0, 0.0, np.sin(yaw_rad / 2)])
-        q = np.asarray(quat_wxyz, float) / np.linalg.norm(quat_wxyz)
-        lowest = float((geo.visual_vertices @ R_from_quat_wxyz(q).T)[:, 2].min())
-        z = self.config.bin.floor_thickness_m - lowest + 0.002
-        self._unpark(pid, np.array([xy_m[0], xy_m[1], z]), q)
-        self.motion.hold(self._settled, settle_s)
-
-    def T_tool_camera(self, camera: str) -> np.ndarray:
-        """Ground truth of an eye-in-hand camera's pose on the tool (what hand-eye calibration recovers)."""
-        mujoco.mj_forward(self.model, self.data)
-        return invert_T(self.motion.measured_tool_pose()) @ self.rig.T_world_camera(self.data, camera)
-
-    def parts_in_bin(self) -> list[int]:
-        return [p for p in self.index.part_ids if self.status[p] == "in_bin"]
-
     # --------------------------------------------------------------- internals
-    def _setup(self, camera: str):
+    def _setup(self, camera: str) -> CameraSetup:
         if camera not in self.setups:
             raise UnknownNameError("camera", camera, self.setups)
         return self.setups[camera]
@@ -380,14 +272,14 @@ class SimCell:
         if self.cup is None:
             raise ConfigError(f"{call}() is a suction-cup call, but this cell's tool is the {self.tool.kind} "
                               "gripper; use set_jaw_opening/open_jaws/close_jaws/grip_held, or configure the "
-                              "suction cup with --set tool.kind=suction")
+                              "suction cup (tool.kind=suction)", setting=("tool.kind", "suction"))
         return self.cup
 
     def _jaw(self, call: str) -> JawGripper:
         if self.jaw is None:
             raise ConfigError(f"{call}() is a parallel-jaw call, but this cell's tool is the {self.tool.kind} "
-                              "cup; use set_suction/vacuum_sealed, or configure the jaw gripper with "
-                              "--set tool.kind=jaw")
+                              "cup; use set_suction/vacuum_sealed, or configure the jaw gripper (tool.kind=jaw)",
+                              setting=("tool.kind", "jaw"))
         return self.jaw
 
     def _check_path(self, points_m: np.ndarray) -> None:
@@ -468,42 +360,3 @@ class SimCell:
         self.model.geom_rgba[self.index.part_visual_geom[pid], 3] = 1.0 if active else 0.0
         self.model.body_gravcomp[self.index.part_body[pid]] = 0.0 if active else 1.0
 
-
-def _load_part_types(specs: tuple[str, ...], cup_radius_m: float,
-                     warn_unpickable: bool = True) -> dict[str, PartGeometry]:
-    """Geometry per distinct part spec, keyed by an MJCF-safe unique name."""
-    out: dict[str, PartGeometry] = {}
-    for spec in dict.fromkeys(specs):
-        geo = load_part(spec, cup_radius_m=cup_radius_m)
-        if warn_unpickable and len(geo.suction_sites) == 0:
-            log.warning(
-                "part %s has no flat face where the %.0f mm suction cup fits: it cannot be picked by suction; "
-                "a smaller cup may fit (--set tool.cup_radius_m=0.008), or the jaw gripper "
-                "(--set tool.kind=jaw)", geo.name, 2e3 * cup_radius_m,
-            )
-        key = re.sub(r"[^A-Za-z0-9_]", "_", geo.name) or "part"
-        while key in out:
-            key += "_"
-        out[key] = geo
-    return out
-
-
-def sim_description(cell: SimCell) -> CellDescription:
-    """The :class:`CellDescription` of a simulated cell: its configured cameras (fixed ones at their
-    pose, wrist ones on the tool), tool, bin and tray."""
-    mujoco.mj_forward(cell.model, cell.data)
-    T_base_tool = cell.motion.measured_tool_pose()
-    cameras = []
-    for name in cell.camera_names:
-        setup = cell.setups[name]
-        T_base_cam = cell.rig.T_world_camera(cell.data, name)
-        fixed = name == "overhead"
-        cameras.append(CameraModel(name, setup.intrinsics, "fixed" if fixed else "tool",
-                                   T_base_cam if fixed else invert_T(T_base_tool) @ T_base_cam,
-                                   setup.config.has_depth, setup.depth_intrinsics))
-    b = cell.config.bin
-    return CellDescription(
-        tuple(cameras), ToolDescription(cell.tool.kind, {k: v for k, v in cell.tool.identity().items()
-                                                         if isinstance(v, float)}),
-        BinRegion(b.center_xy_m, b.inner_size_m, b.floor_thickness_m, b.wall_height_m),
-        BinRegion(b.tray_center_xy_m, b.tray_inner_size_m, 0.01, b.tray_wall_height_m))

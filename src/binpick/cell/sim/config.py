@@ -29,7 +29,7 @@ class CameraConfig:
     ``depth_fovy_deg`` (None: the colour camera's ``fovy_deg``), with the same
     depth noise. Its frames then carry ``meta["depth_intrinsics"]``
     (:func:`binpick.cell.interface.depth_intrinsics`).
-    ``--set cameras.overhead.depth_size_px=[512,424]``.
+    The cell setting ``cameras.overhead.depth_size_px=512,424`` gives the overhead camera a Kinect's.
     """
 
     name: str
@@ -62,7 +62,8 @@ class CameraConfig:
                                   "within 16..2048 pixels")
         elif self.depth_fovy_deg is not None:
             raise ConfigError(f"camera {self.name}: depth_fovy_deg is the separate depth sensor's; set its "
-                              "depth_size_px too, e.g. --set cameras.overhead.depth_size_px=[512,424]")
+                              f"depth_size_px too (e.g. cameras.{self.name}.depth_size_px=512,424)",
+                              setting=(f"cameras.{self.name}.depth_size_px", "512,424"))
         if self.depth_fovy_deg is not None and not 5.0 <= self.depth_fovy_deg <= 120.0:
             raise ConfigError(f"camera {self.name}: depth_fovy_deg {self.depth_fovy_deg} outside 5..120")
 
@@ -98,11 +99,11 @@ class ToolGeometry:
     """The tool on the flange, metres, in the flange frame (+z out of the tool).
 
     ``kind`` picks a suction cup (the default) or a parallel-jaw gripper
-    (``--set tool.kind=jaw``); both hang on the same rod under the same camera
+    (the cell setting ``tool.kind=jaw``); both hang on the same rod under the same camera
     bar, and both put the tool centre point ``lip_offset_m`` out from the
     flange: on the cup's lip, or midway between the finger tips.
 
-    A smaller cup (``--set tool.cup_radius_m=0.01``) suits parts with narrow faces.
+    A smaller cup (``tool.cup_radius_m=0.01``) suits parts with narrow faces.
 
     Jaw fields (unused by the suction tool): the fingers close along the tool's
     x axis; ``jaw_*_opening_m`` is the pad-to-pad distance. ``jaw_min_opening_m``
@@ -224,7 +225,7 @@ class SimCellConfig:
         if not 0 <= self.n_parts <= 60:
             raise ConfigError(f"n_parts = {self.n_parts} must be within 0..60")
         if not self.parts:
-            raise ConfigError("at least one part type is needed (e.g. --part bracket)")
+            raise ConfigError("at least one part type is needed (parts, e.g. bracket)", setting=("parts", "bracket"))
         names = [c.name for c in self.cameras]
         if sorted(names) != sorted(CAMERA_NAMES):
             raise ConfigError(f"cameras must be exactly {', '.join(CAMERA_NAMES)}; got {', '.join(names)}")

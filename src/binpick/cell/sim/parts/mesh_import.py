@@ -1,4 +1,4 @@
-"""Load a user's part mesh (``--part PATH``: a watertight STL or OBJ) as a :class:`PartGeometry`.
+"""Load a user's part mesh (a ``parts`` entry that is a path: a watertight STL or OBJ) as a :class:`PartGeometry`.
 
 Steps: read with trimesh (a scene of several meshes is concatenated), check it
 is non-empty, watertight and has volume, orient faces outward, guess units
