@@ -14,7 +14,7 @@ from binpick.control.suction_pick import PickOutcome
 from binpick.errors import CellError, ConfigError
 from binpick.pipeline.avoid import AvoidConfig, AvoidList
 from binpick.pipeline.candidate import Candidate
-from binpick.pipeline.loop import ordered_candidates, run_pipeline
+from binpick.pipeline.loop import Streaks, ordered_candidates, run_pipeline, stop_decision
 from binpick.pipeline.observer import Observer
 from binpick.pipeline.pipeline import LoopConfig, Pipeline
 from binpick.pipeline.stages import Perception, Rejection, StageContext
@@ -229,3 +229,22 @@ def test_loop_config_rejects_bad_limits():
         LoopConfig(max_idle_cycles=0)
     with pytest.raises(ConfigError, match="policy"):
         AvoidConfig(policy="sometimes")
+
+
+def test_stop_decision_is_a_pure_function_of_the_streaks():
+    cfg = LoopConfig(max_idle_cycles=3, max_blind_cycles=2, max_capture_failures=2, max_rejected_cycles=2)
+    s = Streaks()
+    assert stop_decision("picked", s.after("picked"), cfg, True, "") is None
+    assert stop_decision("empty", s, cfg, True, "floor matches")[0] == "bin_empty"
+    s = s.after("nothing")
+    assert stop_decision("nothing", s, cfg, True, "") is None
+    s = s.after("nothing")
+    assert stop_decision("nothing", s, cfg, True, "x")[0] == "nothing_pickable"
+    assert stop_decision("nothing", s, cfg, False, "x")[0] == "bin_empty"  # no reference: perception decides
+    s = Streaks().after("capture_failed").after("capture_failed")
+    assert stop_decision("capture_failed", s, cfg, True, "") == ("capture_failed", "2 captures in a row failed")
+    assert Streaks(idle=2).after("capture_failed").idle == 2  # a failed capture is not an idle cycle
+    s = Streaks().after("failed").after("rejected").after("failed")
+    assert (s.idle, s.rejected) == (3, 0) and stop_decision("failed", s, cfg, True, "")[0] == "nothing_pickable"
+    assert stop_decision("rejected", Streaks().after("rejected").after("rejected"), cfg, True, "")[0] == \
+        "nothing_pickable"

@@ -14,17 +14,18 @@ import dataclasses
 import logging
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass
 
 from binpick.cell.interface import Cell
 from binpick.errors import CellError
 from binpick.pipeline.avoid import AvoidConfig, AvoidList
 from binpick.pipeline.candidate import Candidate
 from binpick.pipeline.observer import Observer
-from binpick.pipeline.pipeline import Pipeline
-from binpick.pipeline.record import AttemptRecord, PipelineRun
+from binpick.pipeline.pipeline import LoopConfig, Pipeline
+from binpick.pipeline.record import AttemptRecord, PipelineRun, StopReason
 from binpick.pipeline.stages import Rejection, StageContext
 
-__all__ = ["run_pipeline", "ordered_candidates"]
+__all__ = ["run_pipeline", "ordered_candidates", "Streaks", "stop_decision"]
 
 log = logging.getLogger(__name__)
 Say = Callable[[str], None]
@@ -51,6 +52,49 @@ def ordered_candidates(candidates: Iterable[Candidate], avoid: AvoidList, cfg: A
             return
         n += 1
         yield c
+
+
+@dataclass(frozen=True)
+class Streaks:
+    """Cycles in a row: without a delivered part (``idle``), with no candidate (``blind``), with every
+    candidate rejected (``rejected``), and failed captures (``captures``)."""
+
+    idle: int = 0
+    blind: int = 0
+    rejected: int = 0
+    captures: int = 0
+
+    def after(self, outcome: str) -> Streaks:
+        """The streaks after a cycle that ended with ``outcome`` (see :meth:`_Loop._cycle`)."""
+        if outcome == "capture_failed":
+            return dataclasses.replace(self, captures=self.captures + 1)
+        if outcome == "picked":
+            return Streaks()
+        return Streaks(self.idle + 1, self.blind + 1 if outcome == "nothing" else 0,
+                       self.rejected + 1 if outcome == "rejected" else 0, 0)
+
+
+def stop_decision(outcome: str, streaks: Streaks, cfg: LoopConfig, has_reference: bool,
+                  empty_why: str) -> tuple[StopReason, str] | None:
+    """Whether the loop stops after a cycle: ``(stop_reason, detail)``, or None to go on."""
+    if outcome == "empty":
+        return "bin_empty", empty_why
+    if streaks.captures >= cfg.max_capture_failures:
+        return "capture_failed", f"{streaks.captures} captures in a row failed"
+    if outcome in ("capture_failed", "picked"):
+        return None
+    if cfg.max_rejected_cycles is not None and streaks.rejected >= cfg.max_rejected_cycles:
+        return "nothing_pickable", (f"every candidate was rejected before a pick for {streaks.rejected} cycle(s) "
+                                    f"({empty_why})")
+    if streaks.blind >= cfg.max_blind_cycles:
+        if not has_reference:
+            return "bin_empty", (f"nothing recognised as a part for {streaks.blind} cycles (no empty-bin reference: "
+                                 "perception alone decided)")
+        return "nothing_pickable", (f"nothing recognised as a part for {streaks.blind} cycles, but the bin is not "
+                                    f"empty ({empty_why})")
+    if streaks.idle >= cfg.max_idle_cycles:
+        return "nothing_pickable", f"{streaks.idle} cycles in a row without a delivered part"
+    return None
 
 
 class _Clock:
@@ -101,43 +145,16 @@ class _Loop:
         for o in self.observers:
             o.on_start()
         stop, detail, cycle = "attempt_limit", "the cycle bound was reached", 0
-        idle = blind = rejected = failed_captures = 0
+        streaks = Streaks()
         for cycle in range(1, self.cfg.max_cycles + 1):
             if self._attempts() >= self.cfg.max_attempts:
-                stop, detail = "attempt_limit", f"{self.cfg.max_attempts} picks were run"
-                cycle -= 1
+                stop, detail, cycle = "attempt_limit", f"{self.cfg.max_attempts} picks were run", cycle - 1
                 break
             outcome = self._cycle(cycle)
-            if outcome == "empty":
-                stop, detail = "bin_empty", self.empty_why
-                break
-            if outcome == "capture_failed":
-                failed_captures += 1
-                if failed_captures >= self.cfg.max_capture_failures:
-                    stop, detail = "capture_failed", f"{failed_captures} captures in a row failed"
-                    break
-                continue
-            failed_captures = 0
-            if outcome == "picked":
-                idle = blind = rejected = 0
-                continue
-            idle += 1
-            blind = blind + 1 if outcome == "nothing" else 0
-            rejected = rejected + 1 if outcome == "rejected" else 0
-            if self.cfg.max_rejected_cycles is not None and rejected >= self.cfg.max_rejected_cycles:
-                stop, detail = "nothing_pickable", (f"every candidate was rejected before a pick for {rejected} "
-                                                    f"cycle(s) ({self.empty_why})")
-                break
-            if blind >= self.cfg.max_blind_cycles:
-                if self.p.empty is None:
-                    stop, detail = "bin_empty", (f"nothing recognised as a part for {blind} cycles (no empty-bin "
-                                                 "reference: perception alone decided)")
-                else:
-                    stop, detail = "nothing_pickable", (f"nothing recognised as a part for {blind} cycles, but the "
-                                                        f"bin is not empty ({self.empty_why})")
-                break
-            if idle >= self.cfg.max_idle_cycles:
-                stop, detail = "nothing_pickable", f"{idle} cycles in a row without a delivered part"
+            streaks = streaks.after(outcome)
+            decision = stop_decision(outcome, streaks, self.cfg, self.p.empty is not None, self.empty_why)
+            if decision is not None:
+                stop, detail = decision
                 break
         self._go_home()
         sim, wall = self.clock.total()
