@@ -34,12 +34,12 @@ import numpy as np
 
 from binpick import __version__
 from binpick.atomic_io import write_bytes_atomic, write_json_atomic, write_png_atomic
-from binpick.collect.grasp_candidates import draw_grasp, targets_from_labels
+from binpick.collect.grasp_candidates import draw_and_plan, targets_from_labels
 from binpick.collect.grasp_config import CAMERA, GraspAttemptConfig
 from binpick.collect.grasp_live import WriteAttempt, run_live_attempts
 from binpick.collect.records import Progress, Say, cell_record, check_lights, claim_folder, fingerprint
 from binpick.collect.workcell import Workcell
-from binpick.control.jaw_grasp import JawGrasp, JawGraspConfig, closing_axis, grasp_and_lift, plan_jaw_grasp
+from binpick.control.jaw_grasp import JawGrasp, JawGraspConfig, grasp_and_lift
 from binpick.control.suction_pick import PickOutcome
 from binpick.errors import ConfigError, DatasetError
 from binpick.synth.writer import label_line
@@ -114,20 +114,11 @@ def _run_staged_scene(workcell: Workcell, cfg: GraspAttemptConfig, s: int, n_par
     for i in todo:
         rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 4, i]))
         label = {"scene": s, "attempt": i, "light": light}
-        drawn = draw_grasp(rng, targets, frame, cfg)
-        if drawn is None:
-            write(i, None, {**label, "skipped": "no_visible_part"})
+        planned = draw_and_plan(i, rng, targets, frame, cfg, cell, floor, label, write,
+                                lambda: stager.restore_scene(state))
+        if planned is None:
             continue
-        label.update(drawn.fields)
-        if drawn.point_m is None:
-            write(i, drawn.patch, {**label, "skipped": "no_depth"})
-            continue
-        stager.restore_scene(state)
-        closing = closing_axis(drawn.theta_rad, drawn.uv_px, frame.intrinsics, frame.T_base_camera, drawn.point_m)
-        grasp = plan_jaw_grasp(cell, drawn.point_m, frame.T_base_camera[:3, 2], closing, floor, cfg.grasp)
-        if grasp is None:
-            write(i, drawn.patch, {**label, "skipped": "unreachable"})
-            continue
+        drawn, grasp = planned
         outcome = _staged_attempt(workcell, grasp, cfg.grasp)
         write(i, drawn.patch, {**label, "success": int(outcome.success), "reason": outcome.reason,
                                "surface_m": [round(float(c), 6) for c in drawn.point_m]})

@@ -19,16 +19,17 @@ import cv2
 import numpy as np
 
 from binpick.cell.description import BinRegion
-from binpick.cell.interface import Frame
+from binpick.cell.interface import Cell, Frame
 from binpick.collect.grasp_config import CAMERA, GraspAttemptConfig
 from binpick.collect.labels import LabelSource
+from binpick.control.jaw_grasp import JawGrasp, closing_axis, plan_jaw_grasp
 from binpick.geometry.camera import backproject, undistort_pixels
 from binpick.geometry.transforms import transform_points
 from binpick.perception.grasp_angles import angle_to_bin
 from binpick.perception.grasp_patches import crop_patches, sample_grasp_points
 from binpick.perception.grasp_pose import frame_color_depth_map, surface_point
 
-__all__ = ["DrawnGrasp", "GraspTargets", "MIN_HEIGHT_M", "MIN_REGION_PX", "WALL_MARGIN_M", "draw_grasp",
+__all__ = ["DrawnGrasp", "GraspTargets", "MIN_HEIGHT_M", "MIN_REGION_PX", "WALL_MARGIN_M", "draw_grasp", "draw_and_plan",
            "targets_from_depth", "targets_from_labels"]
 
 MIN_REGION_PX = 20
@@ -112,3 +113,27 @@ def draw_grasp(rng: np.random.Generator, targets: GraspTargets, frame: Frame,
               "theta_rad": theta, "angle_bin": int(angle_to_bin(theta))}
     patch = crop_patches(frame.rgb, uv[None], cfg.patch_px)[0]
     return DrawnGrasp(uv, theta, patch, surface_point(frame, uv), fields)
+
+
+def draw_and_plan(i: int, rng: np.random.Generator, targets: GraspTargets, frame: Frame, cfg: GraspAttemptConfig,
+                  cell: Cell, floor_z_m: float, label: dict, write, before_plan=lambda: None
+                  ) -> tuple[DrawnGrasp, JawGrasp] | None:
+    """Draw attempt ``i``'s grasp (:func:`draw_grasp`) and plan it (the camera's optical axis is the tool's
+    z axis, §III-C); an attempt that cannot be tried is written as skipped (``no_visible_part``,
+    ``no_depth``, ``unreachable``) and gives None. ``label`` gains the drawn fields; ``before_plan`` runs
+    between the two (a staged scene is restored there)."""
+    drawn = draw_grasp(rng, targets, frame, cfg)
+    if drawn is None:
+        write(i, None, {**label, "skipped": "no_visible_part"})
+        return None
+    label.update(drawn.fields)
+    if drawn.point_m is None:
+        write(i, drawn.patch, {**label, "skipped": "no_depth"})
+        return None
+    before_plan()
+    closing = closing_axis(drawn.theta_rad, drawn.uv_px, frame.intrinsics, frame.T_base_camera, drawn.point_m)
+    grasp = plan_jaw_grasp(cell, drawn.point_m, frame.T_base_camera[:3, 2], closing, floor_z_m, cfg.grasp)
+    if grasp is None:
+        write(i, drawn.patch, {**label, "skipped": "unreachable"})
+        return None
+    return drawn, grasp

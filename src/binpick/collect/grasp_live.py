@@ -19,10 +19,15 @@ from collections.abc import Callable
 import numpy as np
 
 from binpick.cell.interface import Cell
-from binpick.collect.grasp_candidates import draw_grasp, targets_from_depth, targets_from_labels
+from binpick.collect.grasp_candidates import draw_and_plan, targets_from_depth, targets_from_labels
 from binpick.collect.grasp_config import CAMERA, GraspAttemptConfig
 from binpick.collect.workcell import Workcell
-from binpick.control.jaw_grasp import JawGrasp, JawGraspConfig, closing_axis, grasp_and_lift, plan_jaw_grasp
+from binpick.control.jaw_grasp import (
+    JawGrasp,
+    JawGraspConfig,
+    grasp_and_lift,
+    move_to_stand_off,
+)
 from binpick.control.suction_pick import PickOutcome, lift_to_transit
 from binpick.errors import CellError
 
@@ -49,19 +54,10 @@ def run_live_attempts(workcell: Workcell, cfg: GraspAttemptConfig, s: int, todo:
             targets = targets_from_labels(workcell.labels, cfg.min_visible_fraction)
         else:
             targets = targets_from_depth(frame, cell.describe().bin)
-        drawn = draw_grasp(rng, targets, frame, cfg)
-        if drawn is None:
-            write(i, None, {**label, "skipped": "no_visible_part"})
+        planned = draw_and_plan(i, rng, targets, frame, cfg, cell, floor, label, write)
+        if planned is None:
             continue
-        label.update(drawn.fields)
-        if drawn.point_m is None:
-            write(i, drawn.patch, {**label, "skipped": "no_depth"})
-            continue
-        closing = closing_axis(drawn.theta_rad, drawn.uv_px, frame.intrinsics, frame.T_base_camera, drawn.point_m)
-        grasp = plan_jaw_grasp(cell, drawn.point_m, frame.T_base_camera[:3, 2], closing, floor, cfg.grasp)
-        if grasp is None:
-            write(i, drawn.patch, {**label, "skipped": "unreachable"})
-            continue
+        drawn, grasp = planned
         outcome = _attempt(cell, grasp, cfg.grasp)
         release_over_bin(cell, cfg.grasp, np.random.default_rng(np.random.SeedSequence([cfg.seed, RELEASE_STREAM, i])),
                          outcome.success)
@@ -72,11 +68,7 @@ def run_live_attempts(workcell: Workcell, cfg: GraspAttemptConfig, s: int, todo:
 def _attempt(cell: Cell, grasp: JawGrasp, cfg: JawGraspConfig) -> PickOutcome:
     """To the stand-off through the transit height, then grasp and lift (the grip check labels it)."""
     try:
-        lift_to_transit(cell, cfg)  # type: ignore[arg-type]  # needs only transit_z_m and lift_speed_m_s
-        above = grasp.T_pre.copy()
-        above[2, 3] = max(cfg.transit_z_m, above[2, 3])
-        cell.move_tool(above, cfg.transit_speed_m_s)
-        cell.move_tool(grasp.T_pre, cfg.transit_speed_m_s)
+        move_to_stand_off(cell, grasp, cfg)
     except CellError as e:
         return PickOutcome(False, f"motion_failed: {e}", 0.0)
     return grasp_and_lift(cell, grasp, cfg)

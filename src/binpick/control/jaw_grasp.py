@@ -33,7 +33,7 @@ from binpick.geometry.camera import CameraIntrinsics, pixels_to_rays
 from binpick.geometry.transforms import make_T
 
 __all__ = ["JawGraspConfig", "JawGrasp", "closing_axis", "jaw_grasp_pose", "plan_jaw_grasp", "grasp_and_lift",
-           "execute_jaw_grasp"]
+           "move_to_stand_off", "execute_jaw_grasp"]
 
 
 @dataclass(frozen=True)
@@ -155,6 +155,16 @@ def grasp_and_lift(cell: Cell, grasp: JawGrasp, cfg: JawGraspConfig) -> PickOutc
     return PickOutcome(held, "held" if held else "no_grip", cell.time_s() - t0)
 
 
+def move_to_stand_off(cell: Cell, grasp: JawGrasp, cfg: JawGraspConfig) -> None:
+    """Up to the transit height, over the grasp's stand-off and down to it; raises CellError (a refused
+    or failed move)."""
+    lift_to_transit(cell, cfg)  # type: ignore[arg-type]  # needs only transit_z_m and lift_speed_m_s
+    above = grasp.T_pre.copy()
+    above[2, 3] = max(cfg.transit_z_m, above[2, 3])
+    cell.move_tool(above, cfg.transit_speed_m_s)
+    cell.move_tool(grasp.T_pre, cfg.transit_speed_m_s)
+
+
 def execute_jaw_grasp(cell: Cell, grasp: JawGrasp, cfg: JawGraspConfig) -> PickOutcome:
     """The whole pick: to the stand-off through the transit height, :func:`grasp_and_lift`, over the
     tray (grip checked again on arrival), open."""
@@ -164,11 +174,7 @@ def execute_jaw_grasp(cell: Cell, grasp: JawGrasp, cfg: JawGraspConfig) -> PickO
         return PickOutcome(success, reason, cell.time_s() - t0)
 
     try:
-        lift_to_transit(cell, cfg)  # type: ignore[arg-type]  # needs only transit_z_m and lift_speed_m_s
-        above = grasp.T_pre.copy()
-        above[2, 3] = max(cfg.transit_z_m, above[2, 3])
-        cell.move_tool(above, cfg.transit_speed_m_s)
-        cell.move_tool(grasp.T_pre, cfg.transit_speed_m_s)
+        move_to_stand_off(cell, grasp, cfg)
     except CellError as e:
         return done(False, f"motion_failed: {e}")
     outcome = grasp_and_lift(cell, grasp, cfg)
