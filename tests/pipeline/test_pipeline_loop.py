@@ -248,3 +248,12 @@ def test_stop_decision_is_a_pure_function_of_the_streaks():
     assert (s.idle, s.rejected) == (3, 0) and stop_decision("failed", s, cfg, True, "")[0] == "nothing_pickable"
     assert stop_decision("rejected", Streaks().after("rejected").after("rejected"), cfg, True, "")[0] == \
         "nothing_pickable"
+
+
+def test_candidates_all_held_back_by_the_avoid_list_leave_nothing_to_try(cell):
+    pick = ScriptedPick()
+    run = _run(cell, ScriptedSense([[_c(0.40)]]), pick, None, max_blind_cycles=1, max_idle_cycles=5,
+               avoid=AvoidConfig(radius_m=0.03, cycles=5, policy="drop"))
+    # cycle 1 fails at 0.40; cycle 2 sees only 0.40, held back: nothing to try, and no "empty" verdict from it
+    assert pick.tried == [0.40] and run.cycles == 2
+    assert run.stop_reason == "nothing_pickable" and "failed recently" in run.stop_detail

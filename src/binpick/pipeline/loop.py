@@ -56,8 +56,9 @@ def ordered_candidates(candidates: Iterable[Candidate], avoid: AvoidList, cfg: A
 
 @dataclass(frozen=True)
 class Streaks:
-    """Cycles in a row: without a delivered part (``idle``), with no candidate (``blind``), with every
-    candidate rejected (``rejected``), and failed captures (``captures``)."""
+    """Cycles in a row: without a delivered part (``idle``), with nothing to try (``blind``: no candidate, or
+    every one held back by the avoid list), with every candidate tried rejected (``rejected``), and failed
+    captures (``captures``)."""
 
     idle: int = 0
     blind: int = 0
@@ -70,7 +71,7 @@ class Streaks:
             return dataclasses.replace(self, captures=self.captures + 1)
         if outcome == "picked":
             return Streaks()
-        return Streaks(self.idle + 1, self.blind + 1 if outcome == "nothing" else 0,
+        return Streaks(self.idle + 1, self.blind + 1 if outcome in ("nothing", "held") else 0,
                        self.rejected + 1 if outcome == "rejected" else 0, 0)
 
 
@@ -87,6 +88,9 @@ def stop_decision(outcome: str, streaks: Streaks, cfg: LoopConfig, has_reference
         return "nothing_pickable", (f"every candidate was rejected before a pick for {streaks.rejected} cycle(s) "
                                     f"({empty_why})")
     if streaks.blind >= cfg.max_blind_cycles:
+        if outcome == "held":
+            return "nothing_pickable", (f"nothing to try for {streaks.blind} cycle(s): every candidate lies where a "
+                                        f"pick failed recently ({empty_why})")
         if not has_reference:
             return "bin_empty", (f"nothing recognised as a part for {streaks.blind} cycles (no empty-bin reference: "
                                  "perception alone decided)")
@@ -169,14 +173,15 @@ class _Loop:
     # ---------------------------------------------------------------- cycle
     def _cycle(self, cycle: int) -> str:
         """One cycle: ``"picked"``, ``"failed"`` (a pick ran and failed), ``"empty"`` (nothing was picked and
-        the bin matches its empty reference), ``"rejected"`` (candidates, none picked), ``"nothing"`` (no
-        candidate) or ``"capture_failed"``."""
+        the bin matches its empty reference), ``"rejected"`` (candidates were tried, none picked), ``"held"``
+        (every candidate lay at a spot that failed recently: nothing to try), ``"nothing"`` (no candidate) or
+        ``"capture_failed"``."""
         self.ctx.begin_cycle(cycle)
         self.ctx.avoid.age()
         self.p.begin_cycle()
         for o in self.observers:
             o.on_cycle(cycle)
-        seen_any = False
+        seen_any = held_any = tried_any = False
         for _look in range(self.cfg.looks_per_cycle):
             self.ctx.sensing(True)
             try:
@@ -196,13 +201,17 @@ class _Loop:
                     produced[0] += 1
                     yield c
 
+            tried = 0
             for candidate in ordered_candidates(counted(perception.candidates), self.ctx.avoid, self.cfg.avoid,
                                                 self.cfg.candidates_per_look):
+                tried += 1
                 record = self._try(cycle, candidate)
                 if record.executed:
                     return "picked" if record.success else "failed"
             seen = produced[0] > 0
             seen_any = seen_any or seen
+            held_any = held_any or (seen and not tried)
+            tried_any = tried_any or tried > 0
             # Nothing was picked from this look: is the bin empty? (A look that found nothing, or whose every
             # candidate was rejected or held back, is where the last part has gone.)
             empty, self.empty_why = self._empty()
@@ -210,7 +219,9 @@ class _Loop:
                 return "empty"
             if not seen:
                 break
-        return "rejected" if seen_any else "nothing"
+        if tried_any:
+            return "rejected"
+        return "held" if held_any else "nothing"
 
     def _try(self, cycle: int, candidate: Candidate) -> AttemptRecord:
         """Refine, plan and pick one candidate (again after a failed pick, up to the tries limit)."""

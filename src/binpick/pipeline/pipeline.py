@@ -19,9 +19,9 @@ class LoopConfig:
         max_attempts: stop after this many picks were run (``attempt_limit``).
         max_idle_cycles: stop after this many cycles in a row without a delivered part
             (``nothing_pickable``).
-        max_blind_cycles: stop after this many cycles in a row in which perception found no candidate
-            while the bin does not match its empty reference (``nothing_pickable``: something is there,
-            nothing the recipe recognises).
+        max_blind_cycles: stop after this many cycles in a row with nothing to try (perception found no
+            candidate, or every one lies where a pick failed recently) while the bin does not match its empty
+            reference (``nothing_pickable``: something is there, nothing the recipe can try).
         max_rejected_cycles: stop after this many cycles in a row in which every candidate was rejected
             before a pick (``nothing_pickable``); None: only the idle limit applies.
         max_capture_failures: stop after this many captures in a row raised (``capture_failed``).
