@@ -21,7 +21,7 @@ T_BASE_CAM = make_T(np.diag([1.0, -1.0, -1.0]), np.array([0.45, 0.0, 1.01]))  # 
 PLANE_Z = 0.045
 BIN_LO, BIN_HI = np.array([0.20, -0.20]), np.array([0.70, 0.20])
 BLUE, RED = (40, 90, 180), (180, 60, 40)
-LOOK = PartLook(areas_m2=(0.06 * 0.04,), chroma=chromaticity(np.array([BLUE])))
+LOOK = PartLook(areas_m2=(0.06 * 0.04,), chromas=(chromaticity(np.array([BLUE])),))
 
 
 def _draw(rgb, centre_xy, size_m, yaw, colour):
@@ -76,7 +76,7 @@ def _stain(rgb, centre_xy, radius_m, colour):
 
 def test_a_part_on_a_stain_of_another_colour_is_cut_from_it():
     flat = _frame(((0.45, 0.0), (0.06, 0.04), 0.0, BLUE))
-    look = PartLook(LOOK.areas_m2, LOOK.chroma, shape_references([_segment(flat.rgb) > 0.5]))
+    look = PartLook(LOOK.areas_m2, LOOK.chromas, shape_references([_segment(flat.rgb) > 0.5]))
     frame = _frame()
     _stain(frame.rgb, (0.35, 0.045), 0.03, RED)  # the network (here: anything bright) merges the two
     _draw(frame.rgb, (0.38, 0.06), (0.06, 0.04), 0.4, BLUE)

@@ -41,14 +41,14 @@ def test_other_shapes_do_not(mask):
 
 
 def test_looks_like_part_compares_the_shape_when_given_a_mask():
-    look = PartLook((0.0024,), (0.15, 0.32), REFS)
+    look = PartLook((0.0024,), ((0.15, 0.32),), REFS)
     blue = np.array([[40, 90, 180]] * 10)
     assert looks_like_part(blue, 0.0024, look, mask=_rect(60, 40, 20))
     assert not looks_like_part(blue, 0.0024, look, mask=_disc(28))
     assert looks_like_part(blue, 0.0024, look)  # no mask: size and colour only
 
 
-LOOK = PartLook((0.0024,), (0.15, 0.32), REFS)
+LOOK = PartLook((0.0024,), ((0.15, 0.32),), REFS)
 BLUE, PINK, NAVY = (40, 90, 180), (200, 110, 190), (5, 15, 45)
 M2_PER_PX2 = 0.25e-6  # 2 px per mm
 

@@ -19,7 +19,7 @@ TOOL = np.array([0.45, 0.0, 0.045 + 0.49])  # the pair 0.49 m above the parts' t
 T_LEFT, T_RIGHT = make_T(DOWN, TOOL - [0.075, 0, 0]), make_T(DOWN, TOOL + [0.075, 0, 0])
 TOP_Z = 0.045
 BLUE, RED = (40, 90, 180), (180, 60, 40)
-LOOK = PartLook((0.06 * 0.04,), chromaticity(np.array([BLUE])))
+LOOK = PartLook((0.06 * 0.04,), (chromaticity(np.array([BLUE])),))
 CFG = StereoConfig(surface=False)
 
 

@@ -29,10 +29,11 @@ SHAPE_TURNS = 24  # reference rotations, 15° apart
 
 @dataclass(frozen=True)
 class PartLook:
-    """Silhouette areas (m², one per photographed pose) and mean chromaticity ``(r, g) / (r + g + b)``."""
+    """Silhouette areas (m², one per photographed pose of every part) and each part's mean chromaticity
+    ``(r, g) / (r + g + b)`` (one per part type: a mixture of differently coloured parts has several)."""
 
     areas_m2: tuple[float, ...]
-    chroma: tuple[float, float]
+    chromas: tuple[tuple[float, float], ...]
     # canonical photo silhouettes, turned and mirrored (shape_references)
     shapes: tuple[np.ndarray, ...] = field(default=(), repr=False)
 
@@ -82,7 +83,7 @@ def looks_like_part(rgb_pixels: np.ndarray, area_m2: float, look: PartLook, cfg:
     if not lo <= area_m2 <= hi:
         return False
     r, g = chromaticity(rgb_pixels)
-    if float(np.hypot(r - look.chroma[0], g - look.chroma[1])) > cfg.max_chroma_dist:
+    if min(float(np.hypot(r - c[0], g - c[1])) for c in look.chromas) > cfg.max_chroma_dist:
         return False
     return mask is None or not look.shapes or shape_similarity(mask, look.shapes) >= cfg.min_shape_iou
 
@@ -120,13 +121,14 @@ def shape_similarity(mask: np.ndarray, references: tuple[np.ndarray, ...]) -> fl
 
 
 def part_coloured(rgb: np.ndarray, look: PartLook, max_dist: float) -> np.ndarray:
-    """``(H, W)`` bool: pixels of ``rgb`` (``(H, W, 3)``) whose chromaticity lies within ``max_dist`` of the
+    """``(H, W)`` bool: pixels of ``rgb`` (``(H, W, 3)``) whose chromaticity lies within ``max_dist`` of a
     part's (black pixels are not)."""
     p = np.asarray(rgb, np.float64)
     total = p.sum(axis=2)
     lit = total > 3.0
     total = np.maximum(total, 1.0)
-    dist = np.hypot(p[..., 0] / total - look.chroma[0], p[..., 1] / total - look.chroma[1])
+    r, g = p[..., 0] / total, p[..., 1] / total
+    dist = np.min([np.hypot(r - c[0], g - c[1]) for c in look.chromas], axis=0)
     return lit & (dist <= max_dist)
 
 

@@ -102,8 +102,8 @@ def part_height(photos: Path) -> tuple[float, float]:
 
 
 def part_look(models: ModelSet) -> PartLook:
-    """The part's silhouette areas (m², the wrist photos the segmenter was trained from), colour and shapes
-    (the overhead photos): what both levels accept as the part."""
+    """The parts' silhouette areas (m², the wrist photos the segmenter was trained from), each part type's
+    colour and the shapes (the overhead photos): what both levels accept as a part."""
     return _part_look(models.photos, models.wrist_calibration, models.overhead_calibration)
 
 
@@ -114,7 +114,10 @@ def _part_look(photos: Path, wrist_calibration: Path, overhead_calibration: Path
     wrist = load_photo_folder(photos, 2, load_intrinsics(wrist_calibration))
     overhead = load_photo_folder(photos, 1, load_intrinsics(overhead_calibration))
     masks = [part_mask(spec) for spec in overhead.parts]
-    return PartLook(part_silhouette_areas_m2(wrist), chromaticity(part_pixels(overhead)), shape_references(masks))
+    chromas = tuple(chromaticity(part_pixels(dataclasses.replace(overhead, parts=tuple(s for s in overhead.parts
+                                                                              if s.class_id == k))))
+                    for k in sorted({s.class_id for s in overhead.parts}))
+    return PartLook(part_silhouette_areas_m2(wrist), chromas, shape_references(masks))
 
 
 def operating_threshold(model_dir: Path) -> float | None:
