@@ -97,3 +97,16 @@ def test_part_silhouette_passes_over_a_stain_of_the_part_colour():
 def test_part_silhouette_checks_shapes():
     with pytest.raises(ValueError, match="same height and width"):
         part_silhouette(np.zeros((10, 10, 3), np.uint8), np.zeros((12, 10), bool), M2_PER_PX2, LOOK)
+
+
+def test_a_mixture_accepts_each_part_types_own_colour_and_not_their_mean():
+    from binpick.perception.part_look import chromaticity
+
+    red, green = np.array([[200, 40, 40]] * 10), np.array([[40, 190, 50]] * 10)
+    mixture = PartLook((0.0024,), (chromaticity(red), chromaticity(green)))
+    assert looks_like_part(red, 0.0024, mixture) and looks_like_part(green, 0.0024, mixture)
+    averaged = PartLook((0.0024,), (chromaticity(np.vstack([red, green])),))  # one colour for both
+    assert not looks_like_part(red, 0.0024, averaged) and not looks_like_part(green, 0.0024, averaged)
+    img = np.zeros((4, 4, 3), np.uint8)
+    img[0, 0], img[1, 1] = red[0], green[0]
+    assert part_coloured(img, mixture, 0.05)[[0, 1], [0, 1]].all()
