@@ -9,7 +9,7 @@ from binpick.perception.empty_bin import (
     EmptyBinConfig,
     EmptyReference,
     compare_with_reference,
-    floor_mask,
+    bin_mask,
     occupied_patches,
 )
 
@@ -22,13 +22,15 @@ def _floor(noise: float = 0.0, seed: int = 0) -> np.ndarray:
     return (np.full((240, 320), 1.0) + np.random.default_rng(seed).normal(0, noise, (240, 320))).astype(np.float32)
 
 
-def test_floor_mask_covers_the_bin_inside_only():
-    m = floor_mask(INTR, T_DOWN, BIN, margin_m=0.0)
+def test_the_mask_covers_the_bin_and_its_walls_only():
+    m = bin_mask(INTR, T_DOWN, BIN, margin_m=0.0)
     # 0.30 × 0.20 m at 1 m with f = 300 px: about 90 × 60 px around the image centre
     ys, xs = np.nonzero(m)
     assert 85 <= xs.max() - xs.min() <= 95 and 55 <= ys.max() - ys.min() <= 65
     assert abs(xs.mean() - 159.5) < 2 and abs(ys.mean() - 119.5) < 2
-    assert floor_mask(INTR, T_DOWN, BIN, margin_m=0.02).sum() < m.sum()
+    assert bin_mask(INTR, T_DOWN, BIN, margin_m=-0.02).sum() < m.sum() < bin_mask(INTR, T_DOWN, BIN, 0.02).sum()
+    # the rim seen from 0.86 m: the same outline spans more pixels than at the floor
+    assert bin_mask(INTR, T_DOWN, BIN, 0.0, z_m=BIN.rim_z_m).sum() > m.sum()
 
 
 def test_an_object_above_the_floor_is_found_and_noise_is_not():
@@ -39,7 +41,7 @@ def test_an_object_above_the_floor_is_found_and_noise_is_not():
     depth[110:125, 150:170] -= 0.02  # a 20 mm tall part, about 5 × 7 cm² seen from 1 m
     empty, why = compare_with_reference(depth, T_DOWN, reference, BIN, cfg)
     assert empty is False and "1 patch" in why
-    mask = floor_mask(INTR, T_DOWN, BIN, cfg.wall_margin_m)
+    mask = bin_mask(INTR, T_DOWN, BIN, cfg.rim_margin_m, BIN.rim_z_m)
     areas = occupied_patches(depth, ref, mask, INTR, cfg)
     assert areas[0] == pytest.approx(15 * 20 / 300.0 ** 2 * 0.98 ** 2, rel=0.2)
 
@@ -60,3 +62,13 @@ def test_a_view_from_elsewhere_is_not_comparable():
     moved[0, 3] += 0.05
     empty, why = compare_with_reference(_floor(), moved, reference, BIN)
     assert empty is None and "50 mm away" in why
+
+
+def test_a_part_resting_on_a_wall_is_seen():
+    ref = _floor()
+    reference = EmptyReference("overhead", ref, INTR, T_DOWN)
+    depth = _floor()
+    # the wall top along +x at the rim (0.15 m): just outside the inside's outline in the image
+    u0 = int(round(159.5 + 300.0 * 0.155 / 0.86))
+    depth[110:125, u0:u0 + 6] -= 0.04
+    assert compare_with_reference(depth, T_DOWN, reference, BIN)[0] is False

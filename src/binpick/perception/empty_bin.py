@@ -1,11 +1,11 @@
 """Is the bin empty? A depth image against the empty bin's own depth image (its reference).
 
 Something lies in the bin where the surface is nearer the camera than the empty
-bin's by more than ``min_height_m`` over at least ``min_area_m2`` of the floor
-(one connected patch, after an opening that removes single noisy pixels). Only
-the bin's floor is compared (the floor polygon projected into the image, shrunk
-by ``wall_margin_m``), so parts in the tray or the robot's own parts outside the
-bin do not count. Pixels without depth (0 or NaN) in either image are ignored.
+bin's by more than ``min_height_m`` over at least ``min_area_m2`` (one connected
+patch, after an opening that removes single noisy pixels). The bin is compared:
+its inside grown by ``rim_margin_m``, seen at the rim's height, so the floor, the
+walls and their tops (a part can come to rest on a wall) are in, and parts in the
+tray or the robot outside the bin are not. Pixels without depth (0 or NaN) in either image are ignored.
 A stain or a flat sheet thinner than ``min_height_m`` is invisible here: the pick
 loop stops on this check only when perception also found nothing.
 
@@ -24,7 +24,7 @@ from binpick.errors import ConfigError
 from binpick.geometry.camera import CameraIntrinsics, project_points
 from binpick.geometry.transforms import invert_T, transform_points
 
-__all__ = ["EmptyBinConfig", "EmptyReference", "floor_mask", "occupied_patches", "compare_with_reference"]
+__all__ = ["EmptyBinConfig", "EmptyReference", "bin_mask", "occupied_patches", "compare_with_reference"]
 
 
 @dataclass(frozen=True)
@@ -34,18 +34,18 @@ class EmptyBinConfig:
     Attributes:
         min_height_m: a surface this much nearer the camera than the empty floor is something.
         min_area_m2: ... over a connected patch at least this large (36 mm²: a 6 × 6 mm patch).
-        wall_margin_m: the floor is compared only this far inside the walls.
+        rim_margin_m: the compared region reaches this far beyond the bin's inside (over its walls).
         max_pose_shift_m: a reference taken from a camera pose further than this away is not comparable.
     """
 
     min_height_m: float = 0.006
     min_area_m2: float = 3.6e-5
-    wall_margin_m: float = 0.015
+    rim_margin_m: float = 0.03
     max_pose_shift_m: float = 0.002
 
     def __post_init__(self) -> None:
-        if not (self.min_height_m > 0 and self.min_area_m2 > 0 and self.wall_margin_m >= 0):
-            raise ConfigError(f"empty-bin check: min_height_m and min_area_m2 must be > 0, wall_margin_m >= 0; "
+        if not (self.min_height_m > 0 and self.min_area_m2 > 0 and self.rim_margin_m >= 0):
+            raise ConfigError(f"empty-bin check: min_height_m and min_area_m2 must be > 0, rim_margin_m >= 0; "
                               f"got {self}")
 
 
@@ -68,16 +68,17 @@ class EmptyReference:
     rgb: np.ndarray | None = None
 
 
-def floor_mask(intr: CameraIntrinsics, T_base_camera: np.ndarray, region: BinRegion, margin_m: float,
-               samples_per_edge: int = 16) -> np.ndarray:
-    """``(H, W)`` bool: the pixels that see the bin's floor (shrunk by ``margin_m``), lens distortion included."""
-    lo, hi = region.lo_xy_m + margin_m, region.hi_xy_m - margin_m
+def bin_mask(intr: CameraIntrinsics, T_base_camera: np.ndarray, region: BinRegion, margin_m: float,
+             z_m: float | None = None, samples_per_edge: int = 16) -> np.ndarray:
+    """``(H, W)`` bool: the pixels inside the bin's outline grown by ``margin_m`` (shrunk if negative), the
+    outline taken at height ``z_m`` (None: the floor's), lens distortion included."""
+    lo, hi = region.lo_xy_m - margin_m, region.hi_xy_m + margin_m
     if np.any(hi <= lo):
         return np.zeros((intr.height, intr.width), bool)
     corners = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
     t = np.linspace(0.0, 1.0, samples_per_edge, endpoint=False)[:, None]
     outline = np.vstack([a + t * (b - a) for a, b in zip(corners, np.roll(corners, -1, axis=0))])
-    P = np.c_[outline, np.full(len(outline), region.floor_z_m)]
+    P = np.c_[outline, np.full(len(outline), region.floor_z_m if z_m is None else z_m)]
     P_cam = transform_points(invert_T(T_base_camera), P)
     mask = np.zeros((intr.height, intr.width), np.uint8)
     if np.any(P_cam[:, 2] <= 1e-6):
@@ -113,10 +114,10 @@ def compare_with_reference(depth_m: np.ndarray, T_base_camera: np.ndarray, refer
     shift = float(np.linalg.norm(np.asarray(T_base_camera)[:3, 3] - reference.T_base_camera[:3, 3]))
     if shift > cfg.max_pose_shift_m:
         return None, f"{reference.camera}: the reference was taken {shift * 1000:.0f} mm away from this view"
-    mask = floor_mask(reference.intrinsics, reference.T_base_camera, region, cfg.wall_margin_m)
+    mask = bin_mask(reference.intrinsics, reference.T_base_camera, region, cfg.rim_margin_m, region.rim_z_m)
     areas = occupied_patches(depth_m, reference.depth_m, mask, reference.intrinsics, cfg)
     big = [a for a in areas if a >= cfg.min_area_m2]
     if big:
-        return False, (f"{reference.camera}: {len(big)} patch(es) above the empty floor, the largest "
+        return False, (f"{reference.camera}: {len(big)} patch(es) above the empty bin, the largest "
                        f"{big[0] * 1e4:.1f} cm²")
-    return True, f"{reference.camera}: the floor matches the empty bin (nothing over {cfg.min_height_m * 1000:.0f} mm)"
+    return True, f"{reference.camera}: the bin matches its empty reference (nothing over {cfg.min_height_m * 1000:.0f} mm)"
