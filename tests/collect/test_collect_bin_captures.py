@@ -7,7 +7,13 @@ import numpy as np
 import pytest
 
 from binpick.cell.sim.config import SimCellConfig
-from binpick.collect.bin_captures import DEPTH_UNIT_M, BinCaptureConfig, capture_bins, capture_roi, part_classes
+from binpick.collect.bin_captures import (
+    DEPTH_UNIT_M,
+    BinCaptureConfig,
+    capture_bins,
+    capture_roi,
+    part_classes,
+)
 from binpick.collect.workcell import Workcell
 from binpick.errors import DatasetError, UnknownNameError
 from binpick.synth.border_labels import surface_border_mask

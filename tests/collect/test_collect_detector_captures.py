@@ -4,7 +4,11 @@ import numpy as np
 import pytest
 
 from binpick.cell.sim.config import SimCellConfig
-from binpick.collect.detector_captures import DetectorCaptureConfig, capture_detector_samples, load_detector_samples
+from binpick.collect.detector_captures import (
+    DetectorCaptureConfig,
+    capture_detector_samples,
+    load_detector_samples,
+)
 from binpick.collect.workcell import Workcell
 from binpick.errors import ConfigError, DatasetError
 from binpick.wiring.sim import pose_cell_config, sim_workcell

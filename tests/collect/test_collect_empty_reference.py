@@ -5,7 +5,11 @@ import numpy as np
 import pytest
 
 from binpick.cell.sim.config import SimCellConfig
-from binpick.collect.empty_reference import capture_empty_reference, load_empty_reference, save_empty_reference
+from binpick.collect.empty_reference import (
+    capture_empty_reference,
+    load_empty_reference,
+    save_empty_reference,
+)
 from binpick.errors import DatasetError
 from binpick.pipeline.avoid import AvoidConfig, AvoidList
 from binpick.pipeline.stages import StageContext

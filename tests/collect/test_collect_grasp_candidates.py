@@ -5,7 +5,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from binpick.collect.grasp_candidates import draw_grasp, targets_from_depth, targets_from_labels
+from binpick.collect.grasp_candidates import (
+    draw_grasp,
+    targets_from_depth,
+    targets_from_labels,
+)
 from binpick.collect.grasp_config import CAMERA, GraspAttemptConfig
 from binpick.wiring.sim import JAW_PARTS, jaw_cell_config, sim_workcell
 

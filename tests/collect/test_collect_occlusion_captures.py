@@ -7,7 +7,11 @@ import numpy as np
 import pytest
 
 from binpick.cell.sim.config import SimCellConfig
-from binpick.collect.occlusion_captures import OcclusionCaptureConfig, capture_occlusion_dataset, occlusion_label
+from binpick.collect.occlusion_captures import (
+    OcclusionCaptureConfig,
+    capture_occlusion_dataset,
+    occlusion_label,
+)
 from binpick.collect.pose_config import CAMERA
 from binpick.collect.pose_views import pose_camera, tool_camera
 from binpick.collect.workcell import Workcell

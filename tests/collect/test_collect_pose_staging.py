@@ -5,7 +5,12 @@ import pytest
 
 from binpick.cell.sim.config import SimCellConfig
 from binpick.collect.pose_config import PoseCaptureConfig
-from binpick.collect.pose_staging import PoseScene, grasp_point_part, resting_pose, stage_placement
+from binpick.collect.pose_staging import (
+    PoseScene,
+    grasp_point_part,
+    resting_pose,
+    stage_placement,
+)
 from binpick.geometry.transforms import rotation_about_axis, transform_points
 from binpick.wiring.sim import pose_cell_config, sim_workcell
 

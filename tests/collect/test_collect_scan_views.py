@@ -4,7 +4,12 @@ import numpy as np
 
 from binpick.cell.description import BinRegion
 from binpick.cell.sim.config import SimCellConfig
-from binpick.collect.scan_views import detected_boxes, scan_camera_pose, scan_scene, scene_seed
+from binpick.collect.scan_views import (
+    detected_boxes,
+    scan_camera_pose,
+    scan_scene,
+    scene_seed,
+)
 from binpick.wiring.sim import pose_cell_config, sim_workcell
 
 BIN = BinRegion((0.45, 0.0), (0.5, 0.4), 0.01, 0.15)

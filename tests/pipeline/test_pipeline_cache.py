@@ -2,7 +2,13 @@
 
 import json
 
-from binpick.pipeline.cache import MANIFEST, cached_step, check_step, part_identity, step_dir
+from binpick.pipeline.cache import (
+    MANIFEST,
+    cached_step,
+    check_step,
+    part_identity,
+    step_dir,
+)
 
 
 def _build(calls):

@@ -14,7 +14,12 @@ from binpick.control.suction_pick import PickOutcome
 from binpick.errors import CellError, ConfigError
 from binpick.pipeline.avoid import AvoidConfig, AvoidList
 from binpick.pipeline.candidate import Candidate
-from binpick.pipeline.loop import Streaks, ordered_candidates, run_pipeline, stop_decision
+from binpick.pipeline.loop import (
+    Streaks,
+    ordered_candidates,
+    run_pipeline,
+    stop_decision,
+)
 from binpick.pipeline.observer import Observer
 from binpick.pipeline.pipeline import LoopConfig, Pipeline
 from binpick.pipeline.stages import Perception, Rejection, StageContext

@@ -5,8 +5,8 @@ import json
 import numpy as np
 
 from binpick.atomic_io import write_png_atomic
-from binpick.recipes.two_level_models import ModelSet
 from binpick.recipes.report import svg_curves, write_report
+from binpick.recipes.two_level_models import ModelSet
 
 
 def _models(root):

@@ -10,7 +10,11 @@ from binpick.cell.sim.config import SimCellConfig
 from binpick.collect.bin_captures import BinCaptureConfig
 from binpick.collect.grasp_config import GraspAttemptConfig
 from binpick.errors import ConfigError
-from binpick.recipes.selfsup_models import SelfSupOnboardingConfig, onboard_selfsup, selfsup_key
+from binpick.recipes.selfsup_models import (
+    SelfSupOnboardingConfig,
+    onboard_selfsup,
+    selfsup_key,
+)
 from binpick.training.config import default_train_config
 from binpick.training.mask_rcnn_training import MaskRCNNTrainConfig
 from binpick.wiring.sim import JAW_PARTS, jaw_cell_config, sim_workcell

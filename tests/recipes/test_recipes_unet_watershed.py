@@ -10,7 +10,12 @@ from binpick.bench.scorers import UNetScorer
 from binpick.cell.sim.cell import SimCell
 from binpick.cell.sim.config import SimCellConfig
 from binpick.cell.sim.stager import SimLabels
-from binpick.collect.bin_captures import BinCaptureConfig, capture_bins, capture_roi, part_classes
+from binpick.collect.bin_captures import (
+    BinCaptureConfig,
+    capture_bins,
+    capture_roi,
+    part_classes,
+)
 from binpick.perception.bin_roi import crop_padded
 from binpick.pipeline.loop import run_pipeline
 from binpick.recipes.registry import get_recipe

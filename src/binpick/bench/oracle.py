@@ -15,11 +15,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from binpick.bench.pick_report import OracleAttempt, PickRunReport
 from binpick.cell.interface import Cell
 from binpick.cell.truth import GroundTruthSource
 from binpick.control.nudge import NudgeConfig, execute_nudge, press_point
-from binpick.bench.pick_report import OracleAttempt, PickRunReport
-from binpick.control.suction_pick import SuctionPickConfig, execute_suction_pick, plan_suction_pick
+from binpick.control.suction_pick import (
+    SuctionPickConfig,
+    execute_suction_pick,
+    plan_suction_pick,
+)
 
 
 @dataclass(frozen=True)

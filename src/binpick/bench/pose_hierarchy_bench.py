@@ -38,7 +38,11 @@ from typing import Any, Literal
 
 import numpy as np
 
-from binpick.bench.pose_hierarchy_staging import TruthPerception, covered_by_others, stage_bin
+from binpick.bench.pose_hierarchy_staging import (
+    TruthPerception,
+    covered_by_others,
+    stage_bin,
+)
 from binpick.bench.pose_hierarchy_timings import hog_timings, model_timings
 from binpick.bench.recipe_picks import bench_picks
 from binpick.bench.scorers import PoseScorer, nearest_part_3d, top_face_centres
@@ -51,7 +55,11 @@ from binpick.pipeline.cache import cache_root
 from binpick.pipeline.candidate import Candidate
 from binpick.pipeline.observer import Observer
 from binpick.recipes.pose_hierarchy import PoseHierarchyRecipeConfig, build_pipeline
-from binpick.recipes.pose_hierarchy_models import CNN_KINDS, PoseHierarchyModels, onboard_pose_hierarchy
+from binpick.recipes.pose_hierarchy_models import (
+    CNN_KINDS,
+    PoseHierarchyModels,
+    onboard_pose_hierarchy,
+)
 from binpick.wiring.sim import sim_workcell
 
 __all__ = ["PAPER", "PoseHierarchyBenchConfig", "run_pose_hierarchy_bench", "expected_performance",

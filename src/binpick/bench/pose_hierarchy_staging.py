@@ -8,15 +8,20 @@ from collections.abc import Callable
 
 import numpy as np
 
+from binpick.bench.scorers import top_face_centres
 from binpick.cell.interface import Frame
 from binpick.cell.sim.cell import SimCell
 from binpick.collect.occlusion_captures import occlusion_label
 from binpick.collect.pose_config import CAMERA
 from binpick.collect.pose_staging import resting_pose
 from binpick.collect.pose_views import mask_box
-from binpick.bench.scorers import top_face_centres
 from binpick.errors import ConfigError
-from binpick.geometry.transforms import invert_T, make_T, rotation_about_axis, transform_points
+from binpick.geometry.transforms import (
+    invert_T,
+    make_T,
+    rotation_about_axis,
+    transform_points,
+)
 from binpick.perception.pose_estimate import PoseEstimate, square_box
 
 __all__ = ["leaning_pose", "stage_bin", "covered_by_others", "surface_samples", "TruthPerception"]

@@ -15,7 +15,11 @@ from binpick.cell.sim.cell import SimCell
 from binpick.collect.pose_staging import grasp_point_part
 from binpick.geometry.transforms import invert_T, transform_points
 from binpick.perception.bin_roi import crop_padded
-from binpick.perception.pick_points import CropGeometry, PickPointConfig, region_pick_point
+from binpick.perception.pick_points import (
+    CropGeometry,
+    PickPointConfig,
+    region_pick_point,
+)
 from binpick.pipeline.candidate import Candidate
 from binpick.pipeline.observer import Observer
 from binpick.pipeline.record import AttemptRecord

@@ -33,15 +33,19 @@ from typing import Any
 import numpy as np
 
 from binpick.bench.recipe_picks import bench_picks
+from binpick.bench.scorers import ClassScorer
+from binpick.collect.bin_captures import BinCaptureConfig, capture_bins
 from binpick.control.jaw_grasp import closing_axis, plan_jaw_grasp
 from binpick.perception.grasp_angles import angle_difference_rad
 from binpick.perception.grasp_patches import sample_grasp_points
 from binpick.perception.grasp_pose import surface_point
-from binpick.bench.scorers import ClassScorer
-from binpick.collect.bin_captures import BinCaptureConfig, capture_bins
 from binpick.pipeline.cache import cache_root
 from binpick.recipes.registry import JAW_PARTS
-from binpick.recipes.selfsup_grasp import SelfSupGraspConfig, build_pipeline, grasp_sense
+from binpick.recipes.selfsup_grasp import (
+    SelfSupGraspConfig,
+    build_pipeline,
+    grasp_sense,
+)
 from binpick.recipes.selfsup_models import onboard_selfsup
 from binpick.stages.grasp_instances import GraspInstances, instance_masks
 from binpick.wiring.sim import jaw_cell_config, sim_workcell
@@ -107,8 +111,8 @@ class SelfSupGraspBenchConfig:
     @classmethod
     def quick(cls) -> SelfSupGraspBenchConfig:
         """Small captures, short training, few scenes: within 15 minutes on the 2-core CPU."""
-        from binpick.recipes.selfsup_models import SelfSupOnboardingConfig
         from binpick.collect.grasp_config import GraspAttemptConfig
+        from binpick.recipes.selfsup_models import SelfSupOnboardingConfig
         from binpick.training.config import default_train_config
         from binpick.training.mask_rcnn_training import MaskRCNNTrainConfig
 

@@ -24,13 +24,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from binpick.bench.recipe_picks import bench_picks
+from binpick.bench.scorers import TwoLevelScorer, part_centres
+from binpick.bench.stop_detection import StopBenchConfig, measure_stops
 from binpick.cell.sim.cell import SimCell
 from binpick.cell.sim.config import SimCellConfig
 from binpick.geometry.camera import project_points
-from binpick.geometry.transforms import R_TOOL_DOWN, invert_T, make_T, rotation_about_axis, transform_points
+from binpick.geometry.transforms import (
+    R_TOOL_DOWN,
+    invert_T,
+    make_T,
+    rotation_about_axis,
+    transform_points,
+)
 from binpick.perception.blobs import find_blobs, nearest_blob
-from binpick.bench.scorers import TwoLevelScorer, part_centres
-from binpick.bench.stop_detection import StopBenchConfig, measure_stops
 from binpick.pipeline.avoid import AvoidList
 from binpick.pipeline.stages import StageContext
 from binpick.recipes.two_level import TwoLevelRecipeConfig, build_pipeline, build_stages

@@ -32,18 +32,18 @@ from binpick.bench.scorers import UNetScorer
 from binpick.bench.stop_detection import StopBenchConfig, measure_stops
 from binpick.cell.sim.config import SimCellConfig
 from binpick.collect.bin_captures import capture_bins
+from binpick.collect.workcell import Workcell
+from binpick.errors import ConfigError
 from binpick.models.predictor import Predictor
 from binpick.perception.instance_f1 import f1_score, match_instances
 from binpick.perception.networks import unet_classes
 from binpick.perception.watershed_instances import WatershedConfig, split_instances
-from binpick.collect.workcell import Workcell
-from binpick.errors import ConfigError
 from binpick.pipeline.cache import cache_root
 from binpick.recipes.unet_models import UNetModel, onboard_unet
 from binpick.recipes.unet_watershed import UNetWatershedConfig, build_pipeline
-from binpick.wiring.sim import sim_workcell
 from binpick.training.data import read_index
 from binpick.training.tasks import segmenter_metrics
+from binpick.wiring.sim import sim_workcell
 
 __all__ = ["UNetWatershedBenchConfig", "run_unet_watershed_bench", "evaluate_on_bins", "PAPER"]
 

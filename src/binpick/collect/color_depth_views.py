@@ -22,7 +22,10 @@ from typing import Literal
 import numpy as np
 
 from binpick.calibration.color_depth import RectangleView, target_poses
-from binpick.calibration.color_depth_rectangle import find_rectangle_color, find_rectangle_depth
+from binpick.calibration.color_depth_rectangle import (
+    find_rectangle_color,
+    find_rectangle_depth,
+)
 from binpick.calibration.color_depth_storage import ColorDepthCalibration
 from binpick.cell.interface import Cell, depth_intrinsics
 from binpick.collect.stager import Stager

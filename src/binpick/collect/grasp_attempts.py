@@ -37,7 +37,14 @@ from binpick.atomic_io import write_bytes_atomic, write_json_atomic, write_png_a
 from binpick.collect.grasp_candidates import draw_and_plan, targets_from_labels
 from binpick.collect.grasp_config import CAMERA, GraspAttemptConfig
 from binpick.collect.grasp_live import WriteAttempt, run_live_attempts
-from binpick.collect.records import Progress, Say, cell_record, check_lights, claim_folder, fingerprint
+from binpick.collect.records import (
+    Progress,
+    Say,
+    cell_record,
+    check_lights,
+    claim_folder,
+    fingerprint,
+)
 from binpick.collect.workcell import Workcell
 from binpick.control.jaw_grasp import JawGrasp, JawGraspConfig, grasp_and_lift
 from binpick.control.suction_pick import PickOutcome

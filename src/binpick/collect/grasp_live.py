@@ -19,7 +19,11 @@ from collections.abc import Callable
 import numpy as np
 
 from binpick.cell.interface import Cell
-from binpick.collect.grasp_candidates import draw_and_plan, targets_from_depth, targets_from_labels
+from binpick.collect.grasp_candidates import (
+    draw_and_plan,
+    targets_from_depth,
+    targets_from_labels,
+)
 from binpick.collect.grasp_config import CAMERA, GraspAttemptConfig
 from binpick.collect.workcell import Workcell
 from binpick.control.jaw_grasp import (

@@ -45,7 +45,13 @@ from binpick.atomic_io import write_bytes_atomic, write_json_atomic, write_png_a
 from binpick.cell.interface import Frame
 from binpick.collect.labels import LabelSource
 from binpick.collect.pose_config import CAMERA, DEFAULT_PART, PoseCaptureConfig
-from binpick.collect.pose_staging import POSE_STREAM, Placement, PoseScene, grasp_point_part, stage_placement
+from binpick.collect.pose_staging import (
+    POSE_STREAM,
+    Placement,
+    PoseScene,
+    grasp_point_part,
+    stage_placement,
+)
 from binpick.collect.pose_views import (
     PartView,
     camera_pose_for_pixel,
@@ -71,7 +77,11 @@ from binpick.collect.workcell import Workcell
 from binpick.errors import CellError, ConfigError
 from binpick.geometry.transforms import transform_points
 from binpick.perception.pose_estimate import crop_box_patch, square_box
-from binpick.perception.pose_labels import part_in_camera, part_normal_in_camera, position_coefficients
+from binpick.perception.pose_labels import (
+    part_in_camera,
+    part_normal_in_camera,
+    position_coefficients,
+)
 from binpick.synth.writer import label_line
 
 __all__ = ["CAMERA", "DEFAULT_PART", "FORMAT_POSE", "PoseCaptureConfig", "capture_pose_dataset"]

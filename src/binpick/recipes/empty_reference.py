@@ -1,15 +1,24 @@
-"""The onboarding step every recipe shares: the cell's empty-bin reference, cached per cell."""
+"""What every recipe shares for its stop decision: the cell's empty-bin reference (an onboarding step,
+cached per cell) and the loop's empty-bin check on it."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
 
-from binpick.collect.empty_reference import capture_empty_reference, depth_cameras, save_empty_reference
+from binpick.cell.interface import Cell
+from binpick.collect.empty_reference import (
+    capture_empty_reference,
+    depth_cameras,
+    load_empty_reference,
+    save_empty_reference,
+)
 from binpick.collect.workcell import Workcell
+from binpick.perception.empty_bin import EmptyBinConfig
 from binpick.pipeline.cache import cached_step
+from binpick.stages.empty_bin import EmptyBinCheck
 
-__all__ = ["onboard_empty_reference"]
+__all__ = ["onboard_empty_reference", "empty_check"]
 
 Say = Callable[[str], None]
 
@@ -30,3 +39,8 @@ def onboard_empty_reference(work: Workcell, say: Say = lambda _m: None, root: Pa
 
     return cached_step("cell", "empty-bin", {"cell": work.cell.describe().identity()}, build, say, root,
                        what="empty-bin reference")
+
+
+def empty_check(cell: Cell, reference: Path | None, cfg: EmptyBinConfig) -> EmptyBinCheck | None:
+    """The loop's empty-bin check on an onboarded reference folder (None without one)."""
+    return None if reference is None else EmptyBinCheck(load_empty_reference(reference), cell.describe().bin, cfg)

@@ -25,8 +25,11 @@ from binpick.perception.hog_detector import HogDetector
 from binpick.perception.pose_estimate import PoseEstimate, PoseEstimator
 from binpick.pipeline.avoid import AvoidConfig
 from binpick.pipeline.pipeline import LoopConfig, Pipeline
-from binpick.recipes.pose_hierarchy_models import PoseHierarchyModels, PoseHierarchyOnboardingConfig
-from binpick.recipes.two_level import empty_check
+from binpick.recipes.empty_reference import empty_check
+from binpick.recipes.pose_hierarchy_models import (
+    PoseHierarchyModels,
+    PoseHierarchyOnboardingConfig,
+)
 from binpick.stages.pose_align import PoseAlign, UpsideDown
 from binpick.stages.pose_scan import PoseDetections, PoseScan
 from binpick.stages.suction import SuctionPick
@@ -91,8 +94,7 @@ def cnn_estimate(estimator: PoseEstimator) -> Estimate:
 
 def cnn_occlusion(predictor) -> Occlusion:
     """The controller's ``occlusion``: the occlusion CNN on the pair patch (A on the left), its top class."""
-    from binpick.perception.occlusion_pairs import pair_patch
-    from binpick.perception.occlusion_pairs import OCCLUSION_LABELS
+    from binpick.perception.occlusion_pairs import OCCLUSION_LABELS, pair_patch
 
     size = (predictor.input_size or (32, 32))[0]
 

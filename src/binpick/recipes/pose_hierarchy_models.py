@@ -174,13 +174,16 @@ def onboard_pose_hierarchy(work: Workcell, cfg: PoseHierarchyOnboardingConfig, p
 
 def _detector(models: PoseHierarchyModels, work: Workcell, cfg: PoseHierarchyOnboardingConfig, say: Say) -> None:
     """Capture the detector samples, train and save the detector, score it on the held-out scenes."""
+    from binpick.collect.detector_captures import (
+        capture_detector_samples,
+        load_detector_samples,
+    )
     from binpick.perception.hog_detector import (
         detect,
         evaluate_detections,
         save_detector,
     )
     from binpick.perception.hog_training import train_detector
-    from binpick.collect.detector_captures import capture_detector_samples, load_detector_samples
 
     if models.detector_metrics.is_file():
         return

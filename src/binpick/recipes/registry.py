@@ -88,7 +88,11 @@ def _selfsup_grasp() -> dict:
 
 
 def _watershed_stereo() -> dict:
-    from binpick.recipes.watershed_stereo import WatershedStereoConfig, build_pipeline, onboard
+    from binpick.recipes.watershed_stereo import (
+        WatershedStereoConfig,
+        build_pipeline,
+        onboard,
+    )
 
     return {"config_type": WatershedStereoConfig, "build": build_pipeline, "onboard": onboard}
 

@@ -26,8 +26,8 @@ from binpick.errors import ConfigError
 from binpick.perception.empty_bin import EmptyBinConfig
 from binpick.pipeline.avoid import AvoidConfig
 from binpick.pipeline.pipeline import LoopConfig, Pipeline
+from binpick.recipes.empty_reference import empty_check
 from binpick.recipes.selfsup_models import SelfSupModels, SelfSupOnboardingConfig
-from binpick.recipes.two_level import empty_check
 from binpick.stages.grasp_instances import GraspInstances, ReachableGrasp
 from binpick.stages.jaw import JawPick
 from binpick.stages.looks import CameraLook, LookThenPerceive

@@ -19,7 +19,6 @@ import cv2
 
 from binpick.calibration.storage import load_intrinsics
 from binpick.cell.interface import Cell
-from binpick.collect.empty_reference import load_empty_reference
 from binpick.control.two_level import TwoLevelConfig
 from binpick.errors import ConfigError
 from binpick.models.predictor import Predictor
@@ -28,15 +27,20 @@ from binpick.perception.networks import cfn_locator, unet_segmenter
 from binpick.perception.part_look import PartLook, chromaticity, shape_references
 from binpick.pipeline.avoid import AvoidConfig
 from binpick.pipeline.pipeline import LoopConfig, Pipeline
+from binpick.recipes.empty_reference import empty_check
 from binpick.recipes.two_level_models import ModelSet, OnboardingConfig
-from binpick.stages.empty_bin import EmptyBinCheck
 from binpick.stages.overhead_fix import FirstLevel
 from binpick.stages.stereo_servo import StereoServo
 from binpick.stages.suction import SuctionPick
-from binpick.synth.photo_folder import load_photo_folder, part_mask, part_pixels, part_silhouette_areas_m2
+from binpick.synth.photo_folder import (
+    load_photo_folder,
+    part_mask,
+    part_pixels,
+    part_silhouette_areas_m2,
+)
 
 __all__ = ["TwoLevelRecipeConfig", "TwoLevelStages", "build_stages", "build_pipeline", "operating_threshold",
-           "part_look", "part_height", "empty_check"]
+           "part_look", "part_height"]
 
 
 @dataclass(frozen=True)
@@ -76,11 +80,6 @@ def build_stages(cell: Cell, models: ModelSet, cfg: TwoLevelRecipeConfig) -> Two
     bin_box = next((box for name, box in cell.workspace.low_zones if name == "bin"), None)
     return TwoLevelStages(FirstLevel(locate, segment, ctl, bin_box, None if bg is None else bg[..., ::-1].copy(), look),
                           StereoServo(segment, ctl, look), SuctionPick(ctl.pick))
-
-
-def empty_check(cell: Cell, reference: Path | None, cfg: EmptyBinConfig) -> EmptyBinCheck | None:
-    """The loop's empty-bin check on an onboarded reference folder (None without one)."""
-    return None if reference is None else EmptyBinCheck(load_empty_reference(reference), cell.describe().bin, cfg)
 
 
 def build_pipeline(cell: Cell, models: ModelSet, cfg: TwoLevelRecipeConfig) -> Pipeline:

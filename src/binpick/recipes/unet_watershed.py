@@ -22,7 +22,7 @@ from binpick.perception.pick_points import PickPointConfig
 from binpick.perception.watershed_instances import WatershedConfig
 from binpick.pipeline.avoid import AvoidConfig
 from binpick.pipeline.pipeline import LoopConfig, Pipeline
-from binpick.recipes.two_level import empty_check
+from binpick.recipes.empty_reference import empty_check
 from binpick.recipes.unet_models import UNetModel, UNetOnboardingConfig
 from binpick.stages.looks import CameraLook, LookThenPerceive
 from binpick.stages.suction import SuctionPick

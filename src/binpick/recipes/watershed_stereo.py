@@ -15,8 +15,10 @@ from dataclasses import dataclass, field
 from binpick.cell.interface import Cell
 from binpick.collect.workcell import Workcell
 from binpick.pipeline.pipeline import Pipeline
-from binpick.recipes.two_level import TwoLevelRecipeConfig, build_stages, empty_check
-from binpick.recipes.two_level_models import ModelSet, onboard as onboard_two_level
+from binpick.recipes.empty_reference import empty_check
+from binpick.recipes.two_level import TwoLevelRecipeConfig, build_stages
+from binpick.recipes.two_level_models import ModelSet
+from binpick.recipes.two_level_models import onboard as onboard_two_level
 from binpick.recipes.unet_models import UNetModel, onboard_unet
 from binpick.recipes.unet_watershed import UNetWatershedConfig, watershed_sense
 

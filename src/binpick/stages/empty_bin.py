@@ -6,7 +6,11 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from binpick.cell.description import BinRegion
-from binpick.perception.empty_bin import EmptyBinConfig, EmptyReference, compare_with_reference
+from binpick.perception.empty_bin import (
+    EmptyBinConfig,
+    EmptyReference,
+    compare_with_reference,
+)
 from binpick.pipeline.stages import StageContext
 
 __all__ = ["EmptyBinCheck"]

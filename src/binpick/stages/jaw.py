@@ -4,7 +4,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from binpick.control.jaw_grasp import JawGrasp, JawGraspConfig, execute_jaw_grasp, plan_jaw_grasp
+from binpick.control.jaw_grasp import (
+    JawGrasp,
+    JawGraspConfig,
+    execute_jaw_grasp,
+    plan_jaw_grasp,
+)
 from binpick.control.suction_pick import PickOutcome
 from binpick.errors import CellError, ConfigError
 from binpick.pipeline.candidate import Candidate

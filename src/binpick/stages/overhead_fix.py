@@ -22,7 +22,12 @@ from binpick.cell.workspace import Box
 from binpick.control.two_level import TwoLevelConfig, scan_points
 from binpick.errors import ConfigError
 from binpick.perception.networks import Locate, Segment
-from binpick.perception.overhead_locate import OverheadFix, Suppressed, locate_on_plane, suppress_regions
+from binpick.perception.overhead_locate import (
+    OverheadFix,
+    Suppressed,
+    locate_on_plane,
+    suppress_regions,
+)
 from binpick.perception.overhead_refine import refine_on_overhead
 from binpick.perception.part_look import PartLook
 from binpick.pipeline.candidate import Candidate

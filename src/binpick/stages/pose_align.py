@@ -16,7 +16,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from binpick.control.pose_hierarchy import Alignment, PoseHierarchyConfig, bin_box, lowered_views, move_camera
+from binpick.control.pose_hierarchy import (
+    Alignment,
+    PoseHierarchyConfig,
+    bin_box,
+    lowered_views,
+    move_camera,
+)
 from binpick.control.pose_steps import (
     R_LOOK_DOWN,
     Detect,

@@ -17,8 +17,20 @@ from dataclasses import dataclass
 import numpy as np
 
 from binpick.cell.interface import Frame
-from binpick.control.pose_hierarchy import PoseHierarchyConfig, bin_box, lowered_views, move_camera
-from binpick.control.pose_steps import Detect, Estimate, Occlusion, merge_views, scan_views, unoccluded
+from binpick.control.pose_hierarchy import (
+    PoseHierarchyConfig,
+    bin_box,
+    lowered_views,
+    move_camera,
+)
+from binpick.control.pose_steps import (
+    Detect,
+    Estimate,
+    Occlusion,
+    merge_views,
+    scan_views,
+    unoccluded,
+)
 from binpick.perception.pose_estimate import PoseEstimate
 from binpick.pipeline.candidate import Candidate
 from binpick.pipeline.stages import Perception, StageContext
