@@ -6,7 +6,9 @@ undistorted colour model and the depth model). Tolerances: a depth pixel is twic
 depth step at the plate's outline is binary (no anti-aliasing), so a side parallel to the pixel rows (the
 paper's condition) is located only to ±0.5 depth px (σ ≈ 0.3 px per corner coordinate); 40 corners average
 that to a map good to about 0.2 depth px (a fifth of a depth pixel, half a colour pixel) over the image.
-A plate turned 1.5° crosses many pixel rows per side and is located to a few hundredths.
+A plate turned 1.5° crosses many pixel rows per side and is located to a few hundredths. The depth
+sensor's faults (holes and flying pixels at the plate's outline) are off here: this measures eq (1)'s
+geometry, not the sensor.
 """
 
 from __future__ import annotations
@@ -52,7 +54,8 @@ def cell():
     from binpick.config_override import apply_overrides
 
     c = SimCell(apply_overrides(dataclasses.replace(SimCellConfig(), n_parts=0, seed=0),
-                                ["cameras.overhead.depth_size_px=[320,240]"]))
+                                ["cameras.overhead.depth_size_px=[320,240]",
+                                 "cameras.overhead.depth_sensor.enabled=false"]))
     yield c
     c.rig.close()
 

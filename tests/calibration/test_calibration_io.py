@@ -94,7 +94,8 @@ def test_bad_photos_are_skipped_and_counted(tmp_path, small_views):
     assert reasons["missing.png"] == "file not found"
     assert reasons["big.png"].startswith("size 640x480 differs")
     summary = calibration_summary(cal)
-    assert set(summary) == {"rms", "fx", "fy", "cx", "cy", "dist", "k1_lsq", "k2_lsq", "views_used", "views_skipped"}
+    assert set(summary) == {"rms", "fx", "fy", "cx", "cy", "dist", "k1_lsq", "k2_lsq", "views_used", "views_skipped",
+                            "target", "report"}
     assert summary["views_used"] == 4 and summary["views_skipped"] == 4 and len(summary["dist"]) == 5
     json.dumps(summary)
 

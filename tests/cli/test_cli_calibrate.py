@@ -47,3 +47,82 @@ def test_calibrate_camera_on_real_webcam_views_matches_plain_opencv(tmp_path):
 def test_calibrate_reports_a_missing_folder_in_one_line(tmp_path):
     r = _binpick("calibrate", "camera", "--images", str(tmp_path / "nope"), "--out", str(tmp_path / "c.yaml"))
     assert r.returncode != 0 and len(r.stderr.strip().splitlines()) == 1 and "nope" in r.stderr
+
+
+# --- synthetic views: a ChArUco board partly hidden, and a board held by the tool before a fixed camera ---
+
+TRUE_K = (620.0, 615.0, 322.0, 238.0)
+
+
+def _camera():
+    from binpick.geometry.camera import CameraIntrinsics
+
+    return CameraIntrinsics(640, 480, *TRUE_K, (-0.28, 0.09, 0.0, 0.0, 0.0))
+
+
+@pytest.fixture(scope="module")
+def rays() -> np.ndarray:
+    from binpick.calibration.synthetic import undistorted_rays
+
+    return undistorted_rays(_camera(), 3)
+
+
+def test_calibrate_camera_with_a_partly_hidden_charuco_board(tmp_path, rays):
+    from binpick.calibration import TargetSpec
+    from binpick.calibration.synthetic import occluders_hiding, render_target, sample_target_poses
+
+    spec = TargetSpec("charuco", 8, 6, 0.03, marker_m=0.022, dictionary="DICT_5X5_100")
+    intr, rng = _camera(), np.random.default_rng(21)
+    for i, T in enumerate(sample_target_poses(10, spec, [(intr, np.eye(4))], rng)):
+        img = render_target(rays, T, spec, noise_sigma=2.0, rng=rng, occluders_m=occluders_hiding(spec, 0.3, rng))
+        cv2.imwrite(str(tmp_path / f"view{i:02d}.png"), img)
+    r = _binpick("calibrate", "camera", "--images", str(tmp_path), "--pattern", "view*.png", "--target", "charuco",
+                 "--board", "8x6", "--square", "0.03", "--marker", "0.022", "--dictionary", "DICT_5X5_100",
+                 "--draws", "10", "--floor-distance", "0.5", "--out", str(tmp_path / "cam.yaml"),
+                 "--json", str(tmp_path / "cam.json"))
+    assert r.returncode == 0, r.stderr
+    got = json.loads((tmp_path / "cam.json").read_text())
+    print(r.stdout.strip())
+    assert got["views_used"] == 10 and got["target"]["kind"] == "charuco"
+    assert abs(got["fx"] / TRUE_K[0] - 1) < 0.005 and abs(got["fy"] / TRUE_K[1] - 1) < 0.005
+    rep = got["report"]
+    assert len(rep["per_view"]) == 10 and rep["dropped"] == [] and rep["floor_distance_m"] == 0.5
+    assert rep["expected_floor_error_mm"]["mean"] > 0 and "expected error at 0.50 m" in r.stdout
+    no_marker = _binpick("calibrate", "camera", "--images", str(tmp_path), "--target", "charuco",
+                         "--out", str(tmp_path / "c.yaml"))
+    assert no_marker.returncode != 0 and len(no_marker.stderr.strip().splitlines()) == 1
+    assert "--marker" in no_marker.stderr
+
+
+def test_calibrate_handeye_eye_to_hand_recovers_the_fixed_camera(tmp_path, rays):
+    from binpick.calibration.synthetic import render_board, sample_board_poses
+    from binpick.geometry.transforms import compose, invert_T, make_T, rotation_about_axis, rotation_angle_between
+
+    board, square = (9, 6), 0.03
+    intr, rng = _camera(), np.random.default_rng(22)
+    T_camera_board = sample_board_poses(10, board, square, [(intr, np.eye(4))], rng, tilt_deg=(15.0, 40.0))
+    T_base_camera = make_T(rotation_about_axis(np.array([1.0, 0.0, 0.0]), np.pi - 0.2), [0.4, 0.0, 0.8])
+    T_tool_board = make_T(rotation_about_axis(np.array([0.0, 0.0, 1.0]), 0.5), [0.01, 0.02, 0.05])  # unknown to it
+    tools = [compose(T_base_camera, T, invert_T(T_tool_board)) for T in T_camera_board]
+    for i, T in enumerate(T_camera_board):
+        cv2.imwrite(str(tmp_path / f"view{i:02d}.png"), render_board(rays, T, board, square, 3, noise_sigma=2.0, rng=rng))
+    (tmp_path / "poses.json").write_text(json.dumps({"T_base_tool": [T.tolist() for T in tools]}))
+    common = ["--images", str(tmp_path), "--pattern", "view*.png", "--board", "9x6", "--square", str(square)]
+    r = _binpick("calibrate", "camera", *common, "--fix-k3", "--draws", "0", "--out", str(tmp_path / "cam.yaml"))
+    assert r.returncode == 0, r.stderr
+    r = _binpick("calibrate", "handeye", *common, "--mode", "eye-to-hand", "--camera", str(tmp_path / "cam.yaml"),
+                 "--poses", str(tmp_path / "poses.json"), "--draws", "10", "--json", str(tmp_path / "he.json"))
+    assert r.returncode == 0, r.stderr
+    print(r.stdout.strip())
+    got = json.loads((tmp_path / "he.json").read_text())
+    assert "T_tool_camera" not in got and got["frame"] == "T_base_camera" and got["mode"] == "eye-to-hand"
+    T = np.asarray(got["T_base_camera"])
+    err_mm = 1e3 * np.linalg.norm(T[:3, 3] - T_base_camera[:3, 3])
+    print(f"eye-to-hand via the CLI: T_base_camera translation error {err_mm:.3f} mm, rotation error "
+          f"{np.rad2deg(rotation_angle_between(T[:3, :3], T_base_camera[:3, :3])):.4f} deg")
+    assert err_mm < 2.0 and rotation_angle_between(T[:3, :3], T_base_camera[:3, :3]) < np.deg2rad(0.2)
+    rep = got["report"]
+    assert len(rep["per_view"]) == 10 and {"translation_mm", "rotation_deg", "rms_px"} <= set(rep["per_view"][0])
+    assert 0 < rep["expected_floor_error_mm"]["mean"] < 2.0 and 0.3 < rep["floor_distance_m"] < 0.6
+    bad = _binpick("calibrate", "handeye", *common, "--mode", "eye-on-hand", "--poses", str(tmp_path / "poses.json"))
+    assert bad.returncode != 0 and "unknown hand-eye mode 'eye-on-hand'" in bad.stderr

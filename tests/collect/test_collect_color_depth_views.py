@@ -33,8 +33,12 @@ def test_calibration_over_the_emptied_bin_recovers_the_true_map(workcell):
     truth = color_depth_map_from_intrinsics(f.intrinsics.without_distortion(), depth_intrinsics(f))
     m = cal.cmap
     assert len(cal.uv_color_px) == 24 and cal.side_scales.shape == (6, 2) and cal.depth_size_px == (320, 240)
-    assert abs(m.l_x - truth.l_x) < 1e-3 and abs(m.l_y - truth.l_y) < 1e-3
-    assert float(np.abs(m.apply(GRID) - truth.apply(GRID)).max()) < 0.1 and cal.residual_rms_px < 0.2
+    # through the cell's depth sensor model (dropouts and flying pixels along the plate's outline): a fifth
+    # of a per cent in scale, under half a depth pixel over the image (ideal depth: 1e-4 and 0.05 px)
+    err = float(np.abs(m.apply(GRID) - truth.apply(GRID)).max())
+    print(f"{m}: map error {err:.3f} depth px, residual rms {cal.residual_rms_px:.3f} px")
+    assert abs(m.l_x - truth.l_x) < 2e-3 and abs(m.l_y - truth.l_y) < 2e-3
+    assert err < 0.5 and cal.residual_rms_px < 0.4
     # a larger outline is planned farther away (it must fit in both images): the size is the given one
     near = rectangle_views(workcell.cell, workcell.stager, n_measurements=2, seed=3)
     far = rectangle_views(workcell.cell, workcell.stager, n_measurements=2, seed=3,

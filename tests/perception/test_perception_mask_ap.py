@@ -96,3 +96,15 @@ def test_predict_instances_thresholds_and_restores_the_mode():
     assert predict_instances(model, rgb, mask_threshold=0.7)[1].mask.sum() == 0
     with pytest.raises(ImageError):
         predict_instances(model, np.zeros((40, 50), np.uint8))
+
+
+def test_the_accumulator_is_coco_ap_one_image_at_a_time():
+    from binpick.perception.mask_ap import MaskApAccumulator
+
+    t1 = instances_from_ids(_ids(), {1: 1, 2: 2, 3: 1})
+    t2 = instances_from_ids(_ids(90, 120), {1: 2, 2: 2, 3: 1})
+    preds = [_perfect(t1)[:2], [_shifted(p, 3) for p in _perfect(t2)]]
+    acc = MaskApAccumulator()
+    for t, p in zip((t1, t2), preds):
+        acc.add(t, p)
+    assert len(acc) == 2 and acc.result(2) == coco_ap([t1, t2], preds, 2)

@@ -71,7 +71,9 @@ def test_true_classes_empty_a_small_bin_into_sorted_slots(tmp_path):
     assert run.stop_reason == "bin_empty" or len(cell.parts_in_bin()) > 0
     picked = [flat_record(r) for r in run.records if r.success]
     assert all(r["class_correct"] for r in picked)
-    assert max(r["pick_point_error_mm"] for r in picked) < 2.0  # exact masks and depth: only rounding is left
+    # exact masks; the depth through the cell's sensor model (holes, flying pixels, quantisation) against
+    # the ideal render's: a few millimetres (ideal depth: under 2 mm, rounding alone)
+    assert max(r["pick_point_error_mm"] for r in picked) < 5.0
     # sorted: each delivered part was released over its class's slot of the tray
     slot = {name: sort_place_xy(cfg.pick.place_xy_m, k, 2, cfg.sort_spacing_m) for k, name in enumerate(PARTS, 1)}
     np.testing.assert_allclose(places, [slot[r["part_name"]] for r in picked], atol=1e-9)

@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from binpick.errors import DatasetError
+from binpick.errors import ConfigError, DatasetError
 from binpick.synth.annotation_dataset import import_annotations
 from binpick.synth.border_labels import surface_border_mask
 from binpick.training.data import read_index
@@ -68,3 +68,28 @@ def test_unreadable_images_are_skipped_and_counted(tmp_path):
     assert m["n_samples"] == 2 and m["skipped"] == {"c.png": "missing or unreadable image"}
     with pytest.raises(DatasetError, match="not found"):
         import_annotations(tmp_path / "img", tmp_path / "nope.json", tmp_path / "x", ("cuboid",))
+
+
+def test_photos_of_mixed_sizes_keep_their_sizes_and_a_border_relative_to_each(tmp_path):
+    sizes = [(112, 64), (336, 192)]  # the second is the first at 3x
+    (tmp_path / "img").mkdir()
+    lm = tmp_path / "labelme"
+    lm.mkdir()
+    for k, (w, h) in enumerate(sizes):
+        s = w // 112
+        cv2.imwrite(str(tmp_path / "img" / f"{k}.png"), np.full((h, w, 3), 90, np.uint8))
+        shapes = [{"label": "cuboid", "points": (np.array(SQUARE) * s).tolist()},
+                  {"label": "__ignore__", "points": (np.array(OCTAGON) * s).tolist()}]
+        (lm / f"{k}.json").write_text(json.dumps({"imagePath": f"{k}.png", "shapes": shapes}))
+    m = import_annotations(tmp_path / "img", lm, tmp_path / "out", ("cuboid",), border_frac=1 / 56)
+    assert m["image_sizes"] == {"min_wh": [112, 64], "max_wh": [336, 192]} and m["border_frac"] == 1 / 56
+    index = read_index(tmp_path / "out")
+    assert [lb["border_px"] for lb in index.labels] == [2, 6] and [lb["size"] for lb in index.labels] == [
+        [112, 64], [336, 192]]
+    small, big = (cv2.imread(str(tmp_path / "out" / lb["mask"]), cv2.IMREAD_UNCHANGED) for lb in index.labels)
+    assert big.shape == (192, 336) and (big == 2).sum() == pytest.approx(9 * (small == 2).sum(), rel=0.1)
+    assert index.labels[0]["instance_class"] == {"1": 1}  # the ignored region has an id, no class
+    ids = cv2.imread(str(tmp_path / "out" / index.labels[0]["instances"]), cv2.IMREAD_UNCHANGED)
+    assert set(np.unique(ids).tolist()) == {0, 1, 2} and not small[ids == 2].any()
+    with pytest.raises(ConfigError):
+        import_annotations(tmp_path / "img", lm, tmp_path / "x", ("cuboid",), border_frac=0.7)

@@ -113,3 +113,10 @@ def test_malformed_files_name_the_file(tmp_path: Path) -> None:
         read_labelme(lm)
     with pytest.raises(DatasetError, match=r"missing\.json"):
         read_labelme(tmp_path / "missing.json")
+
+
+def test_regions_to_ignore_get_an_id_but_no_class() -> None:
+    crowd = PolygonInstance("cube", (SQUARE * 0.5 + 60,), iscrowd=True)
+    marked = PolygonInstance("__ignore__", (SQUARE * 0.5 + 5,))  # LabelMe's convention, not a class name
+    m, c = rasterize([PolygonInstance("prism", (SQUARE,)), crowd, marked], (H, W), CLASSES)
+    assert c == {1: 2} and {1, 2, 3} <= set(np.unique(m).tolist())

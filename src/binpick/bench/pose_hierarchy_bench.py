@@ -60,6 +60,7 @@ from binpick.recipes.pose_hierarchy_models import (
     PoseHierarchyModels,
     onboard_pose_hierarchy,
 )
+from binpick.wiring.camera_models import CameraModelsConfig, reporting, with_camera_models
 from binpick.wiring.sim import sim_workcell
 
 __all__ = ["PAPER", "PoseHierarchyBenchConfig", "run_pose_hierarchy_bench", "expected_performance",
@@ -118,6 +119,7 @@ class PoseHierarchyBenchConfig:
     seed: int = 3000
     stops: StopBenchConfig = field(default_factory=StopBenchConfig)
     recipe: PoseHierarchyRecipeConfig = field(default_factory=PoseHierarchyRecipeConfig)
+    cameras: CameraModelsConfig = field(default_factory=CameraModelsConfig)  # calibrated or the simulator's own
 
     def __post_init__(self) -> None:
         if self.episodes < 1 or not 1 <= self.parts_per_bin <= 20:
@@ -224,7 +226,8 @@ class _SelectionScorer(Observer):
 
 
 def scenario_picks(cfg: PoseHierarchyBenchConfig, models: PoseHierarchyModels | None, scenario: str,
-                   stacked_share: float, seed: int) -> dict[str, Any]:
+                   stacked_share: float, seed: int,
+                   prepare_cell: Callable[[SimCellConfig], SimCellConfig] | None = None) -> dict[str, Any]:
     """One scenario's picking episodes (:func:`bench_picks`) on staged bins; its records carry
     ``occluded_at_selection`` (:func:`covered_by_others` when the part was selected), and the result
     the rates of :func:`scenario_rates` over the selections that went to the aligning stage (Alg 4's
@@ -236,7 +239,7 @@ def scenario_picks(cfg: PoseHierarchyBenchConfig, models: PoseHierarchyModels | 
         return build_pipeline(cell, models, cfg.recipe, **eyes)
 
     picks = bench_picks((cfg.part,), cfg.parts_per_bin, cfg.episodes, seed, build, cfg.lights,
-                        observers=lambda cell: [PoseScorer(cell), _SelectionScorer(cell)])
+                        prepare_cell=prepare_cell, observers=lambda cell: [PoseScorer(cell), _SelectionScorer(cell)])
     records = [r for r in picks["records"] if "align" in r["metrics"]]
     rates = scenario_rates(records, cfg.max_incline_deg + cfg.tilt_tolerance_deg if stacked_share else
                            cfg.tilt_tolerance_deg)
@@ -257,7 +260,8 @@ def run_pose_hierarchy_bench(cfg: PoseHierarchyBenchConfig, say: Say = lambda _m
 
     t0 = time.perf_counter()
     stage = on_stage or (lambda _r: None)
-    cell_cfg = SimCellConfig(parts=(cfg.part,))
+    cell_cfg = with_camera_models(SimCellConfig(parts=(cfg.part,)), cfg.cameras, say)
+    prep = reporting(cell_cfg.calibration)
     onb = cfg.recipe.onboarding
     cell = sim_workcell(cell_cfg)
     models = onboard_pose_hierarchy(cell, onb, cell_cfg.parts, say)
@@ -288,14 +292,14 @@ def run_pose_hierarchy_bench(cfg: PoseHierarchyBenchConfig, say: Say = lambda _m
     stage(res)
     for scenario, share, offset in (("horizontal", 0.0, 0), ("random", cfg.stacked_share, 500)):
         say(f"picking, {scenario} parts: {cfg.episodes} bins × {cfg.parts_per_bin} parts")
-        res["scenarios"][scenario] = scenario_picks(cfg, models, scenario, share, cfg.seed + offset)
+        res["scenarios"][scenario] = scenario_picks(cfg, models, scenario, share, cfg.seed + offset, prep)
         stage(res)
     res.update(headline(res["scenarios"], cfg.horizontal_share))
     say(f"stop decisions: {cfg.stops.bins} bins run to the recipe's own stop")
     if cfg.stops.parts and cfg.stops.parts != (cfg.part,):
         raise ConfigError(f"recipe pose-hierarchy learns one part ({cfg.part}): the stop bins hold it alone")
     res["stop_reasons"] = measure_stops((cfg.part,), lambda c: build_pipeline(c, models, cfg.recipe), cfg.stops,
-                                        say=say)
+                                        prepare_cell=prep, say=say)
     res["seconds"] = time.perf_counter() - t0
     return res
 

@@ -48,6 +48,7 @@ from binpick.recipes.selfsup_grasp import (
 )
 from binpick.recipes.selfsup_models import onboard_selfsup
 from binpick.stages.grasp_instances import GraspInstances, instance_masks
+from binpick.wiring.camera_models import CameraModelsConfig, reporting, with_camera_models
 from binpick.wiring.sim import jaw_cell_config, sim_workcell
 
 __all__ = ["PAPER", "SelfSupGraspBenchConfig", "KnownGrasps", "known_good_grasps", "pose_errors",
@@ -107,6 +108,7 @@ class SelfSupGraspBenchConfig:
     cornell_dir: str | None = None
     seed: int = 7
     recipe: SelfSupGraspConfig = field(default_factory=SelfSupGraspConfig)
+    cameras: CameraModelsConfig = field(default_factory=CameraModelsConfig)  # calibrated or the simulator's own
 
     @classmethod
     def quick(cls) -> SelfSupGraspBenchConfig:
@@ -221,11 +223,13 @@ def _grasp_of(grasper: GraspInstances, frame, mask: np.ndarray, method: str, n: 
     return surface_point(frame, choice.uv_px, grasper.cmap), choice.theta_rad, seconds
 
 
-def evaluate_tables(cfg: SelfSupGraspBenchConfig, models, say: Say) -> dict[str, Any]:
-    """Tables 3 and 4 on ``cfg.test_scenes`` held-out bins."""
+def evaluate_tables(cfg: SelfSupGraspBenchConfig, models, say: Say, calibration: str | None = None) -> dict[str, Any]:
+    """Tables 3 and 4 on ``cfg.test_scenes`` held-out bins (the cell reporting the camera models of
+    ``calibration``, None: the simulator's own)."""
     from binpick.cell.sim.cell import SimCell
 
-    cell = SimCell(dataclasses.replace(jaw_cell_config(parts=cfg.parts), n_parts=cfg.test_parts))
+    cell = SimCell(dataclasses.replace(jaw_cell_config(parts=cfg.parts), n_parts=cfg.test_parts,
+                                       calibration=calibration))
     grasper = grasp_sense(cell, models, cfg.recipe).perceive_stage
     t3: dict[str, list] = {m: [] for m in METHOD_NUMBER}
     t4: dict[int, list] = {n: [] for n in cfg.table4_patches}
@@ -292,7 +296,7 @@ def run_selfsup_grasp_bench(cfg: SelfSupGraspBenchConfig, say: Say = lambda _m: 
 
     t0 = time.perf_counter()
     stage = on_stage or (lambda _r: None)
-    cell_cfg = jaw_cell_config(parts=cfg.parts)
+    cell_cfg = with_camera_models(jaw_cell_config(parts=cfg.parts), cfg.cameras, say)
     work_cell = sim_workcell(cell_cfg)
     models = onboard_selfsup(work_cell, cfg.recipe.onboarding, cfg.parts, say)
     done = models.done
@@ -308,13 +312,13 @@ def run_selfsup_grasp_bench(cfg: SelfSupGraspBenchConfig, say: Say = lambda _m: 
     res["mask_ap"] = res["ap"]["segm_ap"]  # COCO mask AP@[.5:.95]; box AP and AP50/75 in "ap"
     stage(res)
     say(f"tables 3–4 on {cfg.test_scenes} held-out bins")
-    res.update(evaluate_tables(cfg, models, say))
+    res.update(evaluate_tables(cfg, models, say, cell_cfg.calibration))
     stage(res)
     say(f"picking: {cfg.pick_episodes} bins × {cfg.pick_parts} parts")
 
     picks = bench_picks(cfg.parts, cfg.pick_parts, cfg.pick_episodes, 4000 + cfg.seed,
                         lambda c: build_pipeline(c, models, cfg.recipe),
-                        prepare_cell=lambda c: jaw_cell_config(c, cfg.parts),
+                        prepare_cell=reporting(cell_cfg.calibration, lambda c: jaw_cell_config(c, cfg.parts)),
                         observers=lambda c: [ClassScorer(c, models.class_of_part)])
     res["picks"] = {k: v for k, v in picks.items() if k != "records"}
     res["pick_records"] = picks["records"]

@@ -41,6 +41,7 @@ from binpick.pipeline.avoid import AvoidList
 from binpick.pipeline.stages import StageContext
 from binpick.recipes.two_level import TwoLevelRecipeConfig, build_pipeline, build_stages
 from binpick.recipes.two_level_models import ModelSet, OnboardingConfig, onboard
+from binpick.wiring.camera_models import CameraModelsConfig, reporting, with_camera_models
 from binpick.wiring.sim import sim_workcell
 
 __all__ = ["TwoLevelBenchConfig", "CONDITIONS", "F1_CONDITIONS", "run_two_level_bench", "pixel_f1"]
@@ -85,6 +86,7 @@ class TwoLevelBenchConfig:
     onboarding: OnboardingConfig = field(default_factory=OnboardingConfig)
     recipe: TwoLevelRecipeConfig = field(default_factory=TwoLevelRecipeConfig)
     stops: StopBenchConfig = field(default_factory=StopBenchConfig)  # bins run to the recipe's own stop
+    cameras: CameraModelsConfig = field(default_factory=CameraModelsConfig)  # calibrated or the simulator's own
 
     @classmethod
     def quick(cls) -> TwoLevelBenchConfig:
@@ -102,7 +104,8 @@ def pixel_f1(pred: np.ndarray, truth: np.ndarray) -> float:
 def run_two_level_bench(cfg: TwoLevelBenchConfig, say: Say = lambda _m: None) -> dict:
     """Every experiment; the JSON the bars read (``table1``, ``position_error_mm``, ``f1``, ``picks``)."""
     t0 = time.perf_counter()
-    base_cell = SimCellConfig(parts=(cfg.part,), n_parts=1, seed=cfg.seed)
+    base_cell = with_camera_models(SimCellConfig(parts=(cfg.part,), n_parts=1, seed=cfg.seed), cfg.cameras, say)
+    prep = reporting(base_cell.calibration)
     work = sim_workcell(base_cell)
     models = {v: onboard(work, _onboarding_for(cfg, v), base_cell.parts, say, locator_variant=v)
               for v in cfg.variants}
@@ -111,12 +114,13 @@ def run_two_level_bench(cfg: TwoLevelBenchConfig, say: Say = lambda _m: None) ->
     say("fig 11: second-level F1")
     f1, f1_network = _f1(cfg, base_cell, models[cfg.onboarding.variant])
     say("§4.3: picking")
-    picks = _picks(cfg, models[cfg.onboarding.variant], say)
+    picks = _picks(cfg, models[cfg.onboarding.variant], prep)
     stop_parts = cfg.stops.parts or (cfg.part,)
     say(f"stop decisions: {cfg.stops.bins} bins of {', '.join(stop_parts)} run to the recipe's own stop")
     recipe_models = models[cfg.onboarding.variant] if stop_parts == (cfg.part,) else onboard(
-        sim_workcell(SimCellConfig(parts=stop_parts, n_parts=1)), cfg.onboarding, stop_parts, say)
-    stops = measure_stops(stop_parts, lambda c: build_pipeline(c, recipe_models, cfg.recipe), cfg.stops, say=say)
+        sim_workcell(prep(SimCellConfig(parts=stop_parts, n_parts=1))), cfg.onboarding, stop_parts, say)
+    stops = measure_stops(stop_parts, lambda c: build_pipeline(c, recipe_models, cfg.recipe), cfg.stops,
+                          prepare_cell=prep, say=say)
     return {"stop_reasons": stops,
         "table1": table1, "position_error_mm": errors, "cfn_position_error_mm": cfn_errors, "f1": f1,
         "f1_network": f1_network, "picks": picks, "paper": PAPER,
@@ -236,9 +240,9 @@ def _viewpoint(point: np.ndarray, height_m: float, axis: str, angle_rad: float) 
     return T_turn @ T_std
 
 
-def _picks(cfg: TwoLevelBenchConfig, models: ModelSet, say: Say) -> dict:
+def _picks(cfg: TwoLevelBenchConfig, models: ModelSet, prep: Callable[[SimCellConfig], SimCellConfig]) -> dict:
     s = bench_picks((cfg.part,), cfg.pick_parts, cfg.pick_episodes, cfg.seed,
-                    lambda cell: build_pipeline(cell, models, cfg.recipe), contamination=True,
+                    lambda cell: build_pipeline(cell, models, cfg.recipe), contamination=True, prepare_cell=prep,
                     observers=lambda cell: [TwoLevelScorer(cell)])
     return {"attempts": s["attempts"], "picked": s["picked"], "success_rate": s["success_rate"],
             "iterations_mean": s["iterations_mean"], "iterations_max": s["iterations_max"],

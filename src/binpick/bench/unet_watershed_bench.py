@@ -43,6 +43,7 @@ from binpick.recipes.unet_models import UNetModel, onboard_unet
 from binpick.recipes.unet_watershed import UNetWatershedConfig, build_pipeline
 from binpick.training.data import read_index
 from binpick.training.tasks import segmenter_metrics
+from binpick.wiring.camera_models import CameraModelsConfig, reporting, with_camera_models
 from binpick.wiring.sim import sim_workcell
 
 __all__ = ["UNetWatershedBenchConfig", "run_unet_watershed_bench", "evaluate_on_bins", "PAPER"]
@@ -66,6 +67,7 @@ class UNetWatershedBenchConfig:
     seed: int = 2000  # picking scenes are seeded from here
     stops: StopBenchConfig = field(default_factory=StopBenchConfig)  # bins run to the recipe's own stop
     recipe: UNetWatershedConfig = field(default_factory=UNetWatershedConfig)
+    cameras: CameraModelsConfig = field(default_factory=CameraModelsConfig)  # calibrated or the simulator's own
 
     @classmethod
     def quick(cls) -> UNetWatershedBenchConfig:
@@ -84,7 +86,8 @@ def run_unet_watershed_bench(cfg: UNetWatershedBenchConfig, say: Say = lambda _m
     """Every measurement of the module docstring; ``on_stage`` gets the partial result after the
     recipe's model is scored and after the picks (the training-size curve comes last)."""
     t0 = time.perf_counter()
-    cell_cfg = SimCellConfig(parts=cfg.parts)
+    cell_cfg = with_camera_models(SimCellConfig(parts=cfg.parts), cfg.cameras, say)
+    prep = reporting(cell_cfg.calibration)
     onb = cfg.recipe.onboarding
     cell = sim_workcell(cell_cfg)
     model = onboard_unet(cell, onb, cfg.parts, say)
@@ -104,7 +107,7 @@ def run_unet_watershed_bench(cfg: UNetWatershedBenchConfig, say: Say = lambda _m
     stage(res)
     say(f"picking: {cfg.pick_episodes} bins × {cfg.pick_parts} parts")
     picks = bench_picks(cfg.parts, cfg.pick_parts, cfg.pick_episodes, cfg.seed,
-                        lambda c: build_pipeline(c, model, cfg.recipe),
+                        lambda c: build_pipeline(c, model, cfg.recipe), prepare_cell=prep,
                         observers=lambda c: [UNetScorer(c, model.class_of_part, cfg.recipe.points)])
     res.update(pick_point_error_mm=picks["pick_point_error_mm_mean"], success_rate=picks["success_rate"],
                class_accuracy=picks["class_accuracy"], picks={k: v for k, v in picks.items() if k != "records"})
@@ -113,7 +116,7 @@ def run_unet_watershed_bench(cfg: UNetWatershedBenchConfig, say: Say = lambda _m
     if cfg.stops.parts and set(cfg.stops.parts) != set(cfg.parts):
         raise ConfigError(f"the stop bins' parts {cfg.stops.parts} must be the U-Net's classes {cfg.parts}")
     res["stop_reasons"] = measure_stops(cfg.parts, lambda c: build_pipeline(c, model, cfg.recipe), cfg.stops,
-                                        say=say)
+                                        prepare_cell=prep, say=say)
     stage(res)
     res["by_train_size"] = _by_train_size(cfg, cell, model, test, work, say)
     res["seconds"] = time.perf_counter() - t0

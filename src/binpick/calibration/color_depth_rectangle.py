@@ -156,5 +156,10 @@ def find_rectangle_depth(depth_m: np.ndarray, near_m: float, far_m: float) -> np
     depth = np.asarray(depth_m, dtype=np.float64)
     if depth.ndim != 2:
         raise CalibrationError(f"depth_m must be an (H, W) depth image, got shape {depth.shape}")
-    mask = np.isfinite(depth) & (depth >= near_m) & (depth <= far_m)
+    measured = np.isfinite(depth) & (depth > 0)
+    mask = measured & (depth >= near_m) & (depth <= far_m)
+    # the sensor's holes along the outline (dropouts, speckle) are notches, not the plate's edge: close them,
+    # over pixels without a reading only (a measured floor pixel stays floor, so the edge does not move)
+    closed = cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8)).astype(bool)
+    mask |= closed & ~measured
     return _corners(mask.astype(np.float64), mask, "depth", None)

@@ -49,7 +49,7 @@ def radial_k1k2_lsq(xy_undistorted: np.ndarray, xy_distorted: np.ndarray) -> tup
 
 
 def normalized_corner_pairs(
-    object_points: np.ndarray,
+    object_points: np.ndarray | Sequence[np.ndarray],
     corners_px: Sequence[np.ndarray],
     T_camera_board: Sequence[np.ndarray],
     K: np.ndarray,
@@ -61,18 +61,22 @@ def normalized_corner_pairs(
     detected pixels with ``K`` removed: ``((u − cx)/fx, (v − cy)/fy)``.
 
     Args:
-        object_points: ``(M, 3)`` board-frame corners, metres.
-        corners_px: per view, ``(M, 2)`` detected pixels.
+        object_points: ``(M, 3)`` board-frame corners, metres, the same in every view;
+            or per view ``(M_i, 3)`` (a partly seen ChArUco board).
+        corners_px: per view, ``(M, 2)`` (or ``(M_i, 2)``) detected pixels.
         T_camera_board: per view, ``(4, 4)`` board pose in the camera frame.
         K: ``(3, 3)`` camera matrix.
 
     Returns:
-        ``(xy, xy_distorted)``, each ``(views*M, 2)``.
+        ``(xy, xy_distorted)``, each ``(sum of M_i, 2)``.
     """
-    obj = _as_shape(object_points, (None, 3), "object_points")
+    if isinstance(object_points, np.ndarray):
+        per_view = [_as_shape(object_points, (None, 3), "object_points")] * len(corners_px)
+    else:
+        per_view = [_as_shape(o, (None, 3), "object_points") for o in object_points]
     K = _as_shape(K, (3, 3), "K")
     und, dis = [], []
-    for uv, T in zip(corners_px, T_camera_board, strict=True):
+    for obj, uv, T in zip(per_view, corners_px, T_camera_board, strict=True):
         P = transform_points(T, obj)
         und.append(P[:, :2] / P[:, 2:3])
         uv = _as_shape(uv, (obj.shape[0], 2), "corners_px")

@@ -1,7 +1,8 @@
-"""Loading calibration photos and finding the board in each, skipping bad ones.
+"""Loading calibration photos and finding the target in each, skipping bad ones.
 
 An image source is a file path or an already loaded ``(H, W)`` / ``(H, W, 3)``
-BGR uint8 array (named ``image[i]`` in reports).
+BGR uint8 array (named ``image[i]`` in reports). The target is a chessboard
+``(cols, rows)`` or any :class:`~binpick.calibration.target.TargetSpec`.
 """
 
 from __future__ import annotations
@@ -14,7 +15,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from binpick.calibration.board import check_board, find_board_corners
+from binpick.calibration.target import TargetSpec, as_target, target_object_points
+from binpick.calibration.target_detection import detect_target
 
 __all__ = ["ImageSource", "SkippedView", "BoardView", "source_name", "load_gray", "detect_board_views"]
 
@@ -31,19 +33,31 @@ class SkippedView:
 
 @dataclass(frozen=True, eq=False)
 class BoardView:
-    """The board found in one photo.
+    """The target found in one photo.
 
     Attributes:
         index: position of the photo in the input list.
         name: file path as given, or ``image[i]`` for arrays.
-        corners_px: ``(cols*rows, 2)`` float64 pixels ``(u, v)`` in OpenCV order.
+        corners_px: ``(N, 2)`` float64 pixels ``(u, v)`` of the points found; a whole
+            chessboard or circle grid has ``N = cols*rows`` in OpenCV order.
         image_size: ``(width, height)`` in pixels.
+        ids: ``(N,)`` point ids (rows of :func:`~binpick.calibration.target.target_object_points`),
+            or None for the whole target in order (``0..N-1``).
     """
 
     index: int
     name: str
     corners_px: np.ndarray
     image_size: tuple[int, int]
+    ids: np.ndarray | None = None
+
+    def point_ids(self) -> np.ndarray:
+        """``(N,)`` point ids (``0..N-1`` when :attr:`ids` is None)."""
+        return np.arange(len(self.corners_px)) if self.ids is None else np.asarray(self.ids)
+
+    def object_points(self, target: TargetSpec) -> np.ndarray:
+        """``(N, 3)`` target-frame positions (metres) of this view's points."""
+        return target_object_points(target)[self.point_ids()]
 
 
 def source_name(source: ImageSource, index: int) -> str:
@@ -70,22 +84,23 @@ def load_gray(source: ImageSource) -> tuple[np.ndarray | None, str]:
 
 
 def detect_board_views(
-    sources: Sequence[ImageSource], board_cols_rows: tuple[int, int]
+    sources: Sequence[ImageSource], board_cols_rows: tuple[int, int] | TargetSpec
 ) -> tuple[list[BoardView | None], list[SkippedView]]:
-    """Find the board in every photo.
+    """Find the target in every photo.
 
     Every photo must have the size of the first readable one; others are skipped.
 
     Args:
         sources: file paths or BGR/grey uint8 arrays.
-        board_cols_rows: inner corners ``(cols, rows)``.
+        board_cols_rows: a chessboard's inner corners ``(cols, rows)``, or a :class:`TargetSpec`
+            (a ChArUco view may show part of the board).
 
     Returns:
         ``(views, skipped)``: ``views[i]`` is the :class:`BoardView` of
         ``sources[i]`` or None where it was skipped; ``skipped`` lists those
         with the reason, in input order.
     """
-    cols, rows = check_board(board_cols_rows)
+    target = as_target(board_cols_rows, None if isinstance(board_cols_rows, TargetSpec) else 1.0)
     views: list[BoardView | None] = []
     skipped: list[SkippedView] = []
     size: tuple[int, int] | None = None
@@ -101,11 +116,12 @@ def detect_board_views(
             views.append(None)
             skipped.append(SkippedView(name, f"size {this_size[0]}x{this_size[1]} differs from {size[0]}x{size[1]}"))
             continue
-        corners = find_board_corners(gray, (cols, rows))
-        if corners is None:
+        found, why = detect_target(gray, target)
+        if found is None:
             views.append(None)
-            skipped.append(SkippedView(name, f"{cols}x{rows} board not found"))
+            skipped.append(SkippedView(name, why))
             continue
         size = this_size
-        views.append(BoardView(i, name, corners, this_size))
+        ids = None if len(found.ids) == target.point_count else found.ids
+        views.append(BoardView(i, name, found.image_points_px, this_size, ids))
     return views, skipped

@@ -75,6 +75,45 @@ def models(
     results.print(f"→ {json_out}")
 
 
+@bench_app.command("depth")
+@friendly_errors(cell="--cell")
+def depth(
+    json_out: Annotated[Path, typer.Option("--json", help="Where to write the results.")],
+    frames: Annotated[int, typer.Option("--frames", help="Cell frames to measure (bins of seeds 0, 1, …).")] = 4,
+    real_dir: Annotated[Path, typer.Option(
+        "--real-dir", help="Folder holding arc-bins/ and uois-tabletop/ (real RGB-D frames); missing: skipped.")
+    ] = Path("/work/shared/data"),
+    cell_overrides: Annotated[list[str] | None, typer.Option(
+        "--cell", help="A cell config field, e.g. --cell cameras.overhead.depth_sensor.baseline_m=0.05.")] = None,
+) -> None:
+    """Holes (whole image, in the bin, near depth edges, on flat areas) and flying pixels of real RGB-D frames
+    and of the cell's overhead depth, and whether the cell's lie within the real bin frames' range."""
+    ensure_offscreen_gl()
+    from binpick.atomic_io import write_json_atomic
+    from binpick.bench.depth_realism import DepthRealismConfig, run_depth_realism
+
+    if frames < 1:
+        raise typer.BadParameter("frames must be >= 1")
+    cfg = DepthRealismConfig(real_dir=real_dir, cell_frames=frames, cell_overrides=tuple(cell_overrides or ()))
+    with console.status("measuring depth…") as status:
+        result = run_depth_realism(cfg, lambda m: status.update(f"measuring {m}…"))
+    write_json_atomic(json_out, result)
+
+    def pct(v: float | None) -> str:
+        return "–" if v is None else f"{100 * v:.1f} %"
+
+    for name, m in result["frames"].items():
+        results.print(f"{name}: holes {pct(m['hole_fraction'])}, in the region {pct(m['hole_fraction_region'])} "
+                      f"(near edges {pct(m['hole_fraction_near_edges'])}, flat {pct(m['hole_fraction_flat'])}), "
+                      f"flying {pct(m['flying_pixel_share'])}")
+    for k in result["compared"]:
+        r, ok = result["real_range"][k], result["cell_within_real_range"][k]
+        span = "no real frames" if r is None else f"real {pct(r[0])}–{pct(r[1])}"
+        results.print(f"{k}: cell mean {pct(result['cell_mean'][k])}, {span}"
+                      + ("" if ok is None else (", within" if ok else ", OUTSIDE")))
+    results.print(f"{result['seconds']:.0f} s → {json_out}")
+
+
 @bench_app.command("two-level")
 @friendly_errors(bench="--set")
 def two_level(

@@ -38,7 +38,7 @@ def capture(
 
 
 @bins_app.command("import")
-@friendly_errors(options={("annotations", "classes"): "--classes"})
+@friendly_errors(options={("annotations", "classes"): "--classes", ("annotations", "border_frac"): "--border-frac"})
 def import_(
     images: Annotated[Path, typer.Option("--images", help="Folder of the annotated RGB images.")],
     annotations: Annotated[Path, typer.Option(
@@ -47,11 +47,14 @@ def import_(
     classes: Annotated[str, typer.Option("--classes", help="Object class names in label order, comma-separated.")]
     = "cuboid,octagonal_prism",
     border_px: Annotated[int, typer.Option("--border-px", help="Width of the border band (px).")] = 4,
+    border_frac: Annotated[float | None, typer.Option(
+        "--border-frac", help="Width of the border band as a share of each image's longer side, e.g. 0.012 "
+                              "(images of mixed sizes; replaces --border-px).")] = None,
 ) -> None:
-    """Polygon annotations → the same surface/border masks the cell's captures have."""
+    """Polygon annotations → the same surface/border masks the cell's captures have (images of any sizes)."""
     from binpick.synth.annotation_dataset import import_annotations
 
     report = import_annotations(images, annotations, out, tuple(c.strip() for c in classes.split(",") if c.strip()),
-                                border_px)
+                                border_px, border_frac)
     results.print(f"{report['n_samples']} annotated images → {out} (skipped {report['skipped']}); "
                   f"train with `binpick train unet --data {out} --out MODEL`")

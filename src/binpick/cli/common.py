@@ -123,14 +123,28 @@ SetOpt = Annotated[
 def cell_config(parts: int, part: list[str] | None, light: str, seed: int, contamination: bool,
                 overrides: list[str] | None, prepare=None):
     """The SimCellConfig the common options describe; ``prepare`` (a recipe's, e.g. its tool) is applied
-    before the ``overrides``, which still win."""
+    before the ``overrides``, which still win. An override that names a ``cell.yaml`` applies that file
+    (its parts unless ``--part`` is given, its tool, its cameras' calibration) before the ``key=value`` ones."""
     from binpick.cell.sim.config import SimCellConfig
     from binpick.config_override import apply_overrides
+    from binpick.wiring.cell_yaml import apply_cell_file, is_cell_file
 
     cfg = SimCellConfig(parts=tuple(part or ("bracket",)), n_parts=parts, light=light, seed=seed,
                         contamination=contamination)
+    for path in (o for o in overrides or [] if is_cell_file(o)):
+        cfg = apply_cell_file(cfg, path, parts_given=bool(part))
     cfg = prepare(cfg) if prepare else cfg
-    return apply_overrides(cfg, list(overrides or []))
+    return apply_overrides(cfg, [o for o in overrides or [] if not is_cell_file(o)])
+
+
+def camera_models_config(overrides: list[str] | None):
+    """``(CameraModelsConfig, the other overrides)``: the ``cameras.*`` settings of ``--set`` (e.g.
+    ``cameras.models=truth``) taken out of a recipe's overrides."""
+    from binpick.config_override import apply_overrides
+    from binpick.wiring.camera_models import CameraModelsConfig
+
+    mine = [o.split(".", 1)[1] for o in overrides or [] if o.startswith("cameras.")]
+    return apply_overrides(CameraModelsConfig(), mine), [o for o in overrides or [] if not o.startswith("cameras.")]
 
 
 def sim_cell_factory(cfg):

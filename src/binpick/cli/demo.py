@@ -40,16 +40,18 @@ def demo(
     from binpick.recipes.report import write_report
     from binpick.recipes.two_level import TwoLevelRecipeConfig, build_pipeline, build_stages
     from binpick.recipes.two_level_models import onboard
+    from binpick.wiring.camera_models import with_camera_models
     from binpick.wiring.sim import sim_workcell
 
     out = out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
-    cfg = SimCellConfig(parts=(part,), n_parts=parts, seed=seed, light=light)
     recipe = TwoLevelRecipeConfig()
     results.rule("[bold]binpick demo: seed 000's two-level recipe")
     results.print(f"cell: UR5e-like arm, suction cup, overhead camera, wrist stereo pair; {parts} × {part}, "
                   f"light '{light}', seed {seed}")
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
+    cfg = with_camera_models(SimCellConfig(parts=(part,), n_parts=parts, seed=seed, light=light),
+                             say=lambda m: console.print(f"[cyan]step:[/] {m}"))
     models = onboard(sim_workcell(cfg), recipe.onboarding, cfg.parts, lambda m: console.print(f"[cyan]step:[/] {m}"))
     timings["onboarding (photos, calibration, synthesis, training)"] = time.perf_counter() - t0
 

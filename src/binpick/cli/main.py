@@ -11,6 +11,8 @@ from binpick.cli.bench import bench_app
 from binpick.cli.bins import bins_app
 from binpick.cli.calibrate import calibrate_app
 from binpick.cli.demo import demo
+from binpick.cli.detect import detect
+from binpick.cli.eval import eval_app
 from binpick.cli.photos import photos
 from binpick.cli.run import run
 from binpick.cli.sim import sim_app
@@ -35,9 +37,11 @@ app.add_typer(bench_app, name="bench")
 app.add_typer(bins_app, name="bins")
 app.add_typer(calibrate_app, name="calibrate")
 app.add_typer(export_app, name="export")
+app.add_typer(eval_app, name="eval")
 app.command("synth", help="Synthesise a training dataset from a photo folder.")(synth)
 app.command("demo", help="The main job: pick a 12-part bin in the cell and print a summary.")(demo)
 app.command("run", help="Run a vision recipe on a fresh bin in the cell (onboards the part if needed).")(run)
+app.command("detect", help="Find pick candidates in image files (colour, depth, camera calibration).")(detect)
 app.command("photos", help="Shoot backgrounds, part photos and calibration views in the cell.")(photos)
 app.command("train", help="Train a recipe network (locator, segmenter, unet, normal, position, occlusion) on a dataset.")(train)
 

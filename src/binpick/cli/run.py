@@ -8,8 +8,9 @@ from typing import Annotated
 
 import typer
 
-from binpick.cli.common import (PART_OPTION, ContaminationOpt, LightOpt, PartOpt, PartsOpt, SeedOpt, cell_config,
-                                console, ensure_offscreen_gl, friendly_errors, percent, results)
+from binpick.cli.common import (PART_OPTION, ContaminationOpt, LightOpt, PartOpt, PartsOpt, SeedOpt,
+                                camera_models_config, cell_config, console, ensure_offscreen_gl, friendly_errors,
+                                percent, results)
 
 
 @friendly_errors(cell="--cell", recipe="--set", options=PART_OPTION)
@@ -24,9 +25,11 @@ def run(
     episodes: Annotated[int, typer.Option("--episodes", help="Bins to empty, seeds S, S+1, …")] = 1,
     contamination: ContaminationOpt = False,
     cell_overrides: Annotated[list[str] | None, typer.Option(
-        "--cell", help="Override a cell config field, e.g. --cell faults.slip_rate=0.05.")] = None,
+        "--cell", help="A cell.yaml (parts, tool, calibrated cameras), or a cell config field, e.g. "
+                       "--cell faults.slip_rate=0.05.")] = None,
     overrides: Annotated[list[str] | None, typer.Option(
-        "--set", help="Override a recipe config field, e.g. --set controller.max_iterations=5.")] = None,
+        "--set", help="Override a recipe config field, e.g. --set controller.max_iterations=5; "
+                      "--set cameras.models=truth reports the simulator's own camera models.")] = None,
 ) -> None:
     """Onboard the part if needed (cached), then pick until the recipe decides the bin is empty."""
     ensure_offscreen_gl()
@@ -35,12 +38,15 @@ def run(
     from binpick.bench.scorers import scorers_for
     from binpick.cell.sim.cell import SimCell
     from binpick.recipes.registry import get_recipe
+    from binpick.wiring.camera_models import with_camera_models
     from binpick.wiring.sim import recipe_cell_config, sim_workcell
 
     entry = get_recipe(recipe)
+    cameras, overrides = camera_models_config(overrides)
     cfg = cell_config(parts, part or list(entry.default_parts), light, seed, contamination, cell_overrides,
                       lambda c: recipe_cell_config(c, entry.needs.tool_kind, entry.needs.overhead_depth_px))
-    recipe_cfg = entry.config(overrides)
+    recipe_cfg = entry.config(overrides)  # bad settings fail here, before any work
+    cfg = with_camera_models(cfg, cameras, lambda m: console.print(f"[cyan]{m}"))
     models = entry.onboard(sim_workcell(cfg), recipe_cfg, cfg.parts, lambda m: console.print(f"[cyan]{m}"))
     eps = run_bins(lambda s: SimCell(dataclasses.replace(cfg, seed=s)), list(range(seed, seed + episodes)),
                    lambda cell: entry.build(cell, models, recipe_cfg),

@@ -95,7 +95,8 @@ def rectangle_views(cell: Cell, stager: Stager, camera: str = "overhead", n_meas
             stager.show_board(T_base_target)
             f = cell.capture(camera)
             views.append(RectangleView(find_rectangle_color(f.rgb, color),
-                                       find_rectangle_depth(f.depth_m, d - 0.05, d + 0.03), d))
+                                       find_rectangle_depth(f.depth_m, d - 0.05, max(d + 0.03, 0.5 * (d + background))),
+                                       d))
     finally:
         stager.show_board(None)
     return RectangleViews(tuple(views), color, depth_intr)

@@ -66,7 +66,8 @@ def targets_from_labels(labels: LabelSource, min_visible_fraction: float) -> Gra
 
 def targets_from_depth(frame: Frame, bin_region: BinRegion) -> GraspTargets:
     """The connected regions of colour pixels whose depth reading stands :data:`MIN_HEIGHT_M` above the
-    bin floor, over the bin's inside (:data:`WALL_MARGIN_M` from its walls): no labels needed."""
+    bin floor, over the bin's inside (:data:`WALL_MARGIN_M` from its walls), with the holes in the depth
+    they close over: no labels needed."""
     H, W = frame.rgb.shape[:2]
     v, u = np.mgrid[0:H, 0:W]
     uv = np.column_stack([u.ravel(), v.ravel()]).astype(np.float64)
@@ -81,7 +82,12 @@ def targets_from_depth(frame: Frame, bin_region: BinRegion) -> GraspTargets:
     p_base = transform_points(frame.T_base_camera, backproject(uv, np.where(valid, z, 1.0), frame.intrinsics))
     above = valid & (p_base[:, 2] > bin_region.floor_z_m + MIN_HEIGHT_M) & \
         bin_region.contains_xy(p_base, WALL_MARGIN_M)
-    n, regions = cv2.connectedComponents(above.reshape(H, W).astype(np.uint8), connectivity=8)
+    above = above.reshape(H, W)
+    # a hole in the depth (speckle, a dropout along the part's outline) inside or at the edge of a part is
+    # part of it: closing the regions, pixels without a reading only (a measured floor pixel stays floor)
+    closed = cv2.morphologyEx(above.astype(np.uint8), cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8)).astype(bool)
+    above |= closed & ~valid.reshape(H, W)
+    n, regions = cv2.connectedComponents(above.astype(np.uint8), connectivity=8)
     sizes = np.bincount(regions.ravel(), minlength=n)
     candidates = tuple(k for k in range(1, n) if sizes[k] > MIN_REGION_PX)
     return GraspTargets(regions.astype(np.int32), candidates, {k: None for k in candidates})

@@ -9,7 +9,8 @@ part id → class map.
 * :func:`instances_from_ids`: an instance-id image → :class:`InstanceTargets`
   (the training targets too);
 * :func:`predict_instances`: a model and an RGB image → :class:`Instance` list;
-* :func:`coco_ap`: targets and predictions → the six AP numbers.
+* :func:`coco_ap`: targets and predictions → the six AP numbers (:class:`MaskApAccumulator`
+  the same, one image at a time).
 
 A capture folder is read and scored by :mod:`binpick.training.instance_captures`
 and :mod:`binpick.training.mask_ap_evaluation`.
@@ -30,8 +31,8 @@ from binpick.errors import ImageError
 if TYPE_CHECKING:
     from torch import nn
 
-__all__ = ["AP_KEYS", "MIN_PIXELS", "Instance", "InstanceTargets", "coco_ap", "instances_from_ids",
-           "predict_instances"]
+__all__ = ["AP_KEYS", "MIN_PIXELS", "Instance", "InstanceTargets", "MaskApAccumulator", "coco_ap",
+           "instances_from_ids", "predict_instances"]
 
 AP_KEYS = ("bbox_ap", "bbox_ap50", "bbox_ap75", "segm_ap", "segm_ap50", "segm_ap75")
 MIN_PIXELS = 16  # visible pixels an instance needs to count (at the working resolution)
@@ -136,37 +137,59 @@ def _xywh(box: np.ndarray) -> list[float]:
     return [x1, y1, x2 - x1, y2 - y1]
 
 
-def _ground_truth(targets: Sequence[InstanceTargets], n_classes: int):
-    from pycocotools.coco import COCO
+class MaskApAccumulator:
+    """COCO AP over images added one at a time (:meth:`add`, then :meth:`result`).
 
-    images, annotations = [], []
-    for image_id, t in enumerate(targets, start=1):
-        h, w = t.masks.shape[1:]
-        images.append({"id": image_id, "height": int(h), "width": int(w)})
-        for box, label, rle, area in zip(t.boxes, t.labels, _rle(t.masks), t.masks.sum((1, 2))):
-            annotations.append({"id": len(annotations) + 1, "image_id": image_id, "category_id": int(label),
-                                "bbox": _xywh(box), "area": float(area), "iscrowd": 0, "segmentation": rle})
-    gt = COCO()
-    gt.dataset = {"images": images, "annotations": annotations,
-                  "categories": [{"id": k, "name": str(k)} for k in range(1, n_classes + 1)]}
-    with contextlib.redirect_stdout(io.StringIO()):  # pycocotools prints progress
-        gt.createIndex()
-    return gt
+    Each image's masks are run-length encoded as it comes, so the full-size masks of a large set of
+    big photos never sit in memory together.
+    """
 
+    def __init__(self) -> None:
+        self._images: list[dict[str, Any]] = []
+        self._annotations: list[dict[str, Any]] = []
+        self._dets: dict[str, list[dict[str, Any]]] = {"bbox": [], "segm": []}
+        self._max_class = 0
 
-def _detections(predictions: Sequence[Sequence[Instance]], iou_type: str) -> list[dict[str, Any]]:
-    dets = []
-    for image_id, instances in enumerate(predictions, start=1):
-        rles = _rle(np.stack([p.mask for p in instances])) if instances and iou_type == "segm" else []
-        for k, p in enumerate(instances):
+    def __len__(self) -> int:
+        return len(self._images)
+
+    def add(self, targets: InstanceTargets, predictions: Sequence[Instance]) -> None:
+        """One image: its ground truth and the predicted instances (any order, every score)."""
+        image_id = len(self._images) + 1
+        h, w = targets.masks.shape[1:]
+        self._images.append({"id": image_id, "height": int(h), "width": int(w)})
+        for box, label, rle, area in zip(targets.boxes, targets.labels, _rle(targets.masks),
+                                         targets.masks.sum((1, 2))):
+            self._annotations.append({"id": len(self._annotations) + 1, "image_id": image_id,
+                                      "category_id": int(label), "bbox": _xywh(box), "area": float(area),
+                                      "iscrowd": 0, "segmentation": rle})
+            self._max_class = max(self._max_class, int(label))
+        rles = _rle(np.stack([p.mask for p in predictions])) if predictions else []
+        for k, p in enumerate(predictions):
             d = {"image_id": image_id, "category_id": int(p.class_id), "score": float(p.score)}
             # one geometry per evaluation: loadRes takes a det's area from its bbox when it has one
-            if iou_type == "segm":
-                d["segmentation"] = rles[k]
-            else:
-                d["bbox"] = _xywh(p.box)
-            dets.append(d)
-    return dets
+            self._dets["segm"].append({**d, "segmentation": rles[k]})
+            self._dets["bbox"].append({**d, "bbox": _xywh(p.box)})
+            self._max_class = max(self._max_class, int(p.class_id))
+
+    def result(self, n_classes: int | None = None) -> dict[str, float]:
+        """The six numbers of :func:`coco_ap` over the images added so far."""
+        gt = self._ground_truth(n_classes or max(self._max_class, 1))
+        out = {}
+        for iou_type in ("bbox", "segm"):
+            ap, ap50, ap75 = _evaluate(gt, self._dets[iou_type], iou_type)
+            out.update({f"{iou_type}_ap": ap, f"{iou_type}_ap50": ap50, f"{iou_type}_ap75": ap75})
+        return out
+
+    def _ground_truth(self, n_classes: int):
+        from pycocotools.coco import COCO
+
+        gt = COCO()
+        gt.dataset = {"images": self._images, "annotations": self._annotations,
+                      "categories": [{"id": k, "name": str(k)} for k in range(1, n_classes + 1)]}
+        with contextlib.redirect_stdout(io.StringIO()):  # pycocotools prints progress
+            gt.createIndex()
+        return gt
 
 
 def _evaluate(gt, dets: list[dict[str, Any]], iou_type: str) -> tuple[float, float, float]:
@@ -195,12 +218,7 @@ def coco_ap(targets: Sequence[InstanceTargets], predictions: Sequence[Sequence[I
     """
     if len(targets) != len(predictions):
         raise ValueError(f"{len(targets)} images of ground truth but predictions for {len(predictions)}")
-    if n_classes is None:
-        seen = [int(t.labels.max()) for t in targets if len(t)] + [p.class_id for ps in predictions for p in ps]
-        n_classes = max(seen, default=1)
-    gt = _ground_truth(targets, n_classes)
-    out = {}
-    for iou_type in ("bbox", "segm"):
-        ap, ap50, ap75 = _evaluate(gt, _detections(predictions, iou_type), iou_type)
-        out.update({f"{iou_type}_ap": ap, f"{iou_type}_ap50": ap50, f"{iou_type}_ap75": ap75})
-    return out
+    acc = MaskApAccumulator()
+    for t, p in zip(targets, predictions):
+        acc.add(t, p)
+    return acc.result(n_classes)

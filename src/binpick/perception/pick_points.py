@@ -157,8 +157,14 @@ def _best_face(own: np.ndarray, normals: np.ndarray, up_cam: np.ndarray, cfg: Pi
         c = np.moveaxis(crease, axis, 0)
         c[:-2 * s] |= bent
         c[2 * s:] |= bent
-    faces = (ok & ~crease).astype(np.uint8)
-    count, cc = cv2.connectedComponents(faces, connectivity=4)
+    faces = ok & ~crease
+    # a small hole in the depth (sensor speckle, a dropout) lies on the face around it: without it, each hole
+    # would cut the face and move its inscribed circle; large holes (a steep side, a shadow) stay out
+    holes = own[v0:v1, u0:u1] & ~ok
+    if holes.any():
+        _, hl, stats, _ = cv2.connectedComponentsWithStats(holes.astype(np.uint8), connectivity=8)
+        faces |= holes & (stats[hl, cv2.CC_STAT_AREA] <= 4 * (2 * s + 1) ** 2) & ~crease
+    count, cc = cv2.connectedComponents(faces.astype(np.uint8), connectivity=4)
     if count <= 1:
         return None
     best, best_key = None, None

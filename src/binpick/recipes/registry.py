@@ -5,13 +5,14 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from binpick.cell.interface import Cell
 from binpick.config_override import apply_overrides
 from binpick.errors import UnknownNameError
 from binpick.pipeline.pipeline import Pipeline
-from binpick.pipeline.stages import Onboard
+from binpick.pipeline.stages import Onboard, Perceive
 
 __all__ = ["RECIPES", "get_recipe", "RecipeEntry", "CellNeeds", "JAW_PARTS", "POSE_PART"]
 
@@ -39,6 +40,8 @@ class RecipeEntry:
         build: ``(cell, models, config) → Pipeline``.
         default_parts: what a run puts in the bin when no part is named.
         needs: the cell it needs.
+        files: ``(model folder or None, config) → Perceive`` for perception on image files
+            (``binpick detect``); None: the recipe's perception drives the robot and cannot run on files.
     """
 
     name: str
@@ -49,6 +52,7 @@ class RecipeEntry:
     build: Callable[[Cell, Any, Any], Pipeline]
     default_parts: tuple[str, ...] = ("cuboid",)
     needs: CellNeeds = CellNeeds()
+    files: Callable[[Path | None, Any], Perceive] | None = None
 
     def config(self, overrides: list[str] | None = None) -> Any:
         """The recipe's configuration with ``key=value`` overrides applied."""
@@ -65,9 +69,9 @@ def _two_level() -> dict:
 
 def _unet_watershed() -> dict:
     from binpick.recipes.unet_models import onboard_unet
-    from binpick.recipes.unet_watershed import UNetWatershedConfig, build_pipeline
+    from binpick.recipes.unet_watershed import UNetWatershedConfig, build_pipeline, file_perception
 
-    return {"config_type": UNetWatershedConfig, "build": build_pipeline,
+    return {"config_type": UNetWatershedConfig, "build": build_pipeline, "files": file_perception,
             "onboard": lambda w, c, parts, say: onboard_unet(w, c.onboarding, parts, say)}
 
 
@@ -97,7 +101,16 @@ def _watershed_stereo() -> dict:
     return {"config_type": WatershedStereoConfig, "build": build_pipeline, "onboard": onboard}
 
 
+def _binpick() -> dict:
+    from binpick.recipes.binpick import BinpickConfig, build_pipeline, depth_suction_stage, onboard
+
+    return {"config_type": BinpickConfig, "build": build_pipeline, "onboard": onboard,
+            "files": lambda _model, cfg: depth_suction_stage(None, None, cfg)}
+
+
 RECIPES: dict[str, RecipeEntry] = {
+    "binpick": RecipeEntry("binpick", "ours", "no training: class-agnostic depth segments, seal-scored suction "
+                           "sites, uncovered and highest first, suction", **_binpick()),
     "two-level": RecipeEntry("two-level", "000", "CFN locator on the overhead image, U-Net on the wrist pair, "
                              "stereo servo, suction", **_two_level()),
     "unet-watershed": RecipeEntry("unet-watershed", "002", "5-class U-Net on the overhead RGB-D image, distance "

@@ -11,9 +11,11 @@ after the others.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Literal
 
 from binpick.cell.interface import Cell
+from binpick.errors import ConfigError
 from binpick.control.suction_pick import SuctionPickConfig
 from binpick.models.predictor import Predictor
 from binpick.perception.empty_bin import EmptyBinConfig
@@ -28,7 +30,7 @@ from binpick.stages.looks import CameraLook, LookThenPerceive
 from binpick.stages.suction import SuctionPick
 from binpick.stages.watershed import WatershedTargets
 
-__all__ = ["UNetWatershedConfig", "watershed_sense", "build_pipeline"]
+__all__ = ["UNetWatershedConfig", "watershed_sense", "build_pipeline", "file_perception"]
 
 
 @dataclass(frozen=True)
@@ -65,3 +67,15 @@ def build_pipeline(cell: Cell, model: UNetModel, cfg: UNetWatershedConfig,
                        after_failure="home")
     return Pipeline("unet-watershed", watershed_sense(cell, model, cfg, classify), pick, (),
                     empty_check(cell, model.empty_reference, cfg.empty), cfg.loop)
+
+
+def file_perception(model_dir: Path | None, cfg: UNetWatershedConfig) -> WatershedTargets:
+    """The perceive stage on image files (the whole image): ``model_dir`` is an onboarded U-Net (the
+    cache's ``unet-watershed/unet-*`` folder, with ``model/`` and ``captures/``)."""
+    if model_dir is None or not (Path(model_dir) / "model").is_dir():
+        raise ConfigError(f"recipe unet-watershed on files needs the folder of an onboarded U-Net (the "
+                          f"cache's unet-watershed/unet-<key>, holding model/ and captures/); got {model_dir}")
+    model = UNetModel(Path(model_dir))
+    classify = unet_classes(Predictor.load(model.model, threads=cfg.threads))
+    return WatershedTargets(classify, model.class_names, None, cfg.watershed, cfg.points, cfg.approach,
+                            cfg.max_tilt_deg)

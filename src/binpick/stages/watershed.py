@@ -20,7 +20,7 @@ import numpy as np
 from binpick.cell.description import BinRegion
 from binpick.cell.interface import Frame
 from binpick.errors import ConfigError
-from binpick.perception.bin_roi import bin_roi_px, crop_padded
+from binpick.perception.bin_roi import Roi, bin_roi_px, crop_padded
 from binpick.perception.networks import Classify
 from binpick.perception.pick_points import PickPointConfig, PickTarget, pick_targets
 from binpick.perception.watershed_instances import WatershedConfig
@@ -45,7 +45,7 @@ class WatershedTargets:
     Attributes:
         classify: the U-Net (the bin crop's RGB → class ids).
         class_names: the part class of each object class id 1..K.
-        bin: the bin region (the crop).
+        bin: the bin region (the crop); None: the whole image (perception on files).
         watershed, points: instance and pick-point settings.
         approach: ``"normal"`` (along the face's normal) or ``"down"`` (the paper's).
         max_tilt_deg: a steeper normal is not trusted: straight down instead.
@@ -53,7 +53,7 @@ class WatershedTargets:
 
     classify: Classify
     class_names: tuple[str, ...]
-    bin: BinRegion
+    bin: BinRegion | None
     watershed: WatershedConfig
     points: PickPointConfig
     approach: Literal["down", "normal"] = "normal"
@@ -65,7 +65,10 @@ class WatershedTargets:
         if frame.depth_m is None:
             raise ConfigError(f"stage {self.name} needs a camera with depth (an RGB-D camera); {frame.camera!r} "
                               "gives none")
-        roi = bin_roi_px(frame.intrinsics, frame.T_base_camera, **bin_geometry(self.bin))
+        if self.bin is None:  # image files: the whole image
+            roi = Roi(0, 0, frame.rgb.shape[1], frame.rgb.shape[0])
+        else:
+            roi = bin_roi_px(frame.intrinsics, frame.T_base_camera, **bin_geometry(self.bin))
         class_map = self.classify(crop_padded(frame.rgb, roi))
         _, targets = pick_targets(class_map, frame.depth_m, frame.intrinsics, frame.T_base_camera, roi,
                                   len(self.class_names), self.watershed, self.points)

@@ -22,7 +22,10 @@ import numpy as np
 
 from binpick.errors import DatasetError, UnknownNameError
 
-__all__ = ["PolygonInstance", "rasterize", "read_coco", "read_labelme"]
+__all__ = ["IGNORE_LABELS", "PolygonInstance", "rasterize", "read_coco", "read_labelme"]
+
+#: Labels that mark a region to ignore, not an object (LabelMe's convention).
+IGNORE_LABELS = frozenset({"__ignore__"})
 
 
 @dataclass(frozen=True, eq=False)
@@ -188,7 +191,9 @@ def rasterize(
 
     Each polygon of an instance is filled (their union); later instances are drawn
     over earlier ones. Vertices are rounded to the nearest pixel; parts outside the
-    image are clipped.
+    image are clipped. Regions to ignore (COCO ``iscrowd``, LabelMe's ``__ignore__``
+    label, :data:`IGNORE_LABELS`) get an id but no class: they are background to the
+    masks and ignored when scoring, like clutter in the cell's captures.
 
     Args:
         instances: the instances, instance ``i`` gets id ``i + 1``.
@@ -197,7 +202,7 @@ def rasterize(
 
     Returns:
         ``(H, W)`` int32 ids (0 = none; an id may be absent if fully covered) and
-        ``{instance id: class id}`` for every instance.
+        ``{instance id: class id}`` for every instance that is not a region to ignore.
     """
     h, w = (int(v) for v in size_hw)
     if h <= 0 or w <= 0:
@@ -205,9 +210,11 @@ def rasterize(
     ids = np.zeros((h, w), np.int32)
     classes: dict[int, int] = {}
     for i, inst in enumerate(instances, start=1):
-        if inst.class_name not in class_ids:
+        ignored = inst.iscrowd or inst.class_name in IGNORE_LABELS
+        if not ignored and inst.class_name not in class_ids:
             raise UnknownNameError("class name", inst.class_name, class_ids.keys())
-        classes[i] = int(class_ids[inst.class_name])
+        if not ignored:
+            classes[i] = int(class_ids[inst.class_name])
         for p in inst.polygons:
             cv2.fillPoly(ids, [np.round(p).astype(np.int32)], i)
     return ids, classes

@@ -11,6 +11,10 @@ Images are resized to the network input once, at load (INTER_AREA, as
 :func:`binpick.models.predictor.resize_image` does at run time); masks with
 nearest neighbour. Datasets are at most a few thousand small images, so
 everything stays in memory (2,400 × 256×256 RGB = 470 MB).
+
+Class-map datasets (``unet``) may hold images of many sizes (real photos):
+:func:`load_class_maps` letterboxes them (aspect kept, zero padding,
+:mod:`binpick.perception.letterbox`) and stretches a dataset of one size as before.
 """
 
 from __future__ import annotations
@@ -26,8 +30,10 @@ import numpy as np
 
 from binpick.errors import DatasetError
 from binpick.models.predictor import resize_image, resize_mask
+from binpick.perception.letterbox import letterbox, letterbox_image, letterbox_labels
 
-__all__ = ["DatasetIndex", "load_images", "load_masks", "load_points", "read_index", "split_indices"]
+__all__ = ["DatasetIndex", "load_class_maps", "load_images", "load_masks", "load_points", "read_index",
+           "split_indices"]
 
 
 @dataclass(frozen=True)
@@ -45,8 +51,11 @@ class DatasetIndex:
         return max(2, max(ids) + 1)
 
 
-def read_index(data_dir: Path, max_samples: int | None = None) -> DatasetIndex:
+def read_index(data_dir: Path, max_samples: int | None = None, min_samples: int = 2) -> DatasetIndex:
     """Check ``data_dir`` is a complete synth dataset and read its labels (the first ``max_samples``).
+
+    ``min_samples``: fewer labels are an error (training needs a training and a validation sample;
+    scoring a model needs one).
 
     Raises:
         DatasetError: missing folder, manifest or labels; an unfinished synthesis run.
@@ -73,8 +82,9 @@ def read_index(data_dir: Path, max_samples: int | None = None) -> DatasetIndex:
         labels = tuple(json.loads(ln) for ln in lines)
     except ValueError:
         raise DatasetError(f"{lpath} has a malformed line: synthesise the dataset again") from None
-    if len(labels) < 2:
-        raise DatasetError(f"{root} has {len(labels)} samples; training needs at least 2")
+    if len(labels) < min_samples:
+        raise DatasetError(f"{root} has {len(labels)} samples; {'training' if min_samples >= 2 else 'scoring'} "
+                           f"needs at least {min_samples}")
     return DatasetIndex(root, manifest, labels)
 
 
@@ -116,6 +126,35 @@ def load_masks(index: DatasetIndex, size: tuple[int, int]) -> np.ndarray:
         return resize_mask(m.astype(np.uint8, copy=False), size)
 
     return np.stack(_parallel(one, list(index.labels)))
+
+
+def load_class_maps(index: DatasetIndex, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, str]:
+    """``(N, h, w, 3)`` uint8 RGB images, ``(N, h, w)`` uint8 class masks at ``size = (w, h)``, and how they
+    were brought there: ``"stretch"`` (every image has one size: resized as :func:`load_images` and
+    :func:`load_masks` do) or ``"letterbox"`` (mixed sizes: aspect kept, centred, zero padding, which is
+    background in the masks).
+
+    Raises:
+        DatasetError: no masks, an unreadable file, or a mask whose size is not its image's.
+    """
+    if "mask" not in index.labels[0]:
+        raise DatasetError(f"{index.root} has no masks: capture or import labelled bins into it",
+                           step="capture_bins", inputs={"out": index.root})
+
+    def one(label: dict[str, Any]) -> tuple[tuple[int, int], tuple[np.ndarray, ...]]:
+        rgb = np.ascontiguousarray(_read(index.root / label["file"], cv2.IMREAD_COLOR)[..., ::-1])
+        mask = _read(index.root / label["mask"], cv2.IMREAD_UNCHANGED).astype(np.uint8, copy=False)
+        if mask.shape != rgb.shape[:2]:
+            raise DatasetError(f"{index.root / label['mask']} is {mask.shape[1]}x{mask.shape[0]} px but its image "
+                               f"is {rgb.shape[1]}x{rgb.shape[0]}: import or capture the dataset again")
+        box = letterbox((rgb.shape[1], rgb.shape[0]), size)
+        return (rgb.shape[1], rgb.shape[0]), (resize_image(rgb, size), resize_mask(mask, size),
+                                               letterbox_image(rgb, box), letterbox_labels(mask, box))
+
+    loaded = _parallel(one, list(index.labels))
+    mode = "stretch" if len({wh for wh, _ in loaded}) == 1 else "letterbox"
+    k = 0 if mode == "stretch" else 2
+    return np.stack([a[k] for _, a in loaded]), np.stack([a[k + 1] for _, a in loaded]), mode
 
 
 def load_points(index: DatasetIndex) -> np.ndarray:

@@ -21,7 +21,7 @@ from binpick.training import grasp_task as _grasp
 from binpick.training import pose_tasks as _pose
 from binpick.training.class_weights import class_weights
 from binpick.training.config import TrainConfig
-from binpick.training.data import DatasetIndex, load_images, load_masks, load_points
+from binpick.training.data import DatasetIndex, load_class_maps, load_images, load_masks, load_points
 
 __all__ = ["TASKS", "TaskData", "TaskSpec", "get_task", "locator_metrics", "segmenter_metrics"]
 
@@ -188,12 +188,15 @@ def foreground_metrics(prob: torch.Tensor, target: torch.Tensor, config: TrainCo
 
 
 def _load_classes(index: DatasetIndex, config: TrainConfig, train_idx: np.ndarray) -> TaskData:
-    masks = load_masks(index, config.input_size)
+    """Images and class masks at the input size; a dataset of mixed image sizes is letterboxed (``extras["resize"]``,
+    which inference must follow: :func:`binpick.perception.unet_probabilities.class_probabilities`)."""
+    images, masks, resize = load_class_maps(index, config.input_size)
     n_classes = max(index.n_classes, int(masks.max()) + 1)
     share = np.bincount(masks[train_idx].ravel(), minlength=n_classes) / masks[train_idx].size
-    return TaskData(load_images(index, config.input_size), masks,
+    return TaskData(images, masks,
                     {"n_classes": n_classes, "class_share": share.round(6).tolist(),
-                     "class_weights": class_weights(share, config.class_weights).round(6).tolist()})
+                     "class_weights": class_weights(share, config.class_weights).round(6).tolist(),
+                     "resize": resize})
 
 
 def _weighted_cross_entropy(data: TaskData) -> LossFn:

@@ -22,10 +22,15 @@ from binpick.cell.sim.photo_shots import WRIST_CAMERAS, save_png
 from binpick.errors import CellError
 from binpick.geometry.transforms import R_TOOL_DOWN, make_T, rotation_about_axis
 
-__all__ = ["BOARD_THICKNESS_M", "board_visible", "calibration_truth", "cell_board", "shoot_overhead_board",
-           "shoot_wrist_board"]
+__all__ = ["BOARD_THICKNESS_M", "T_TOOL_BOARD", "board_visible", "calibration_truth", "cell_board",
+           "shoot_overhead_board", "shoot_tool_board", "shoot_wrist_board"]
 
 BOARD_THICKNESS_M = 0.0052  # the backing plate's back face rests on the floor
+
+#: Where the board sits on the tool for eye-to-hand calibration: on an L-bracket 0.2 m out along the tool's
+#: x axis, 2 cm behind the cup's plane, its printed face against the tool's +z (up, when the tool points down),
+#: so that the arm does not hide it from the overhead camera. Unknown to the solver (it solves T_tool_board).
+T_TOOL_BOARD = make_T(rotation_about_axis(np.array([1.0, 0.0, 0.0]), np.pi), np.array([0.20, 0.0, -0.02]))
 
 
 def shoot_overhead_board(cell: SimCell, out_dir: Path, cfg: PhotoSessionConfig) -> list[str]:
@@ -99,6 +104,47 @@ def shoot_wrist_board(cell: SimCell, out_dir: Path, cfg: PhotoSessionConfig) -> 
     write_json_atomic(folder / "tool_poses.json", {"T_base_tool": poses})
     cell.home()
     cell.show_board(None)
+    return written
+
+
+def shoot_tool_board(cell: SimCell, out_dir: Path, cfg: PhotoSessionConfig) -> list[str]:
+    """Eye-to-hand views: the board held by the tool (:data:`T_TOOL_BOARD`) over the bin, seen by the fixed
+    overhead camera from varied tool tilts, turns and heights; ``calibration/tool_board/view_NN.png`` and
+    ``tool_poses.json`` (``T_base_tool`` per kept view, as the robot reports it)."""
+    rng = np.random.default_rng(cfg.seed + 2)
+    b = cell.config.bin
+    folder = out_dir / "calibration" / "tool_board"
+    written, poses = [], []
+    cell.home()
+    for _ in range(12 * cfg.board_views):
+        if len(poses) >= cfg.board_views:
+            break
+        tilt = rotation_about_axis(np.r_[rng.normal(size=2), 0.0], rng.uniform(0.15, 0.6))
+        yaw = rotation_about_axis(np.array([0.0, 0.0, 1.0]), rng.uniform(-np.pi, np.pi))
+        R = tilt @ R_TOOL_DOWN @ yaw
+        board_at = np.array([b.center_xy_m[0] + rng.uniform(-0.15, 0.15), b.center_xy_m[1] + rng.uniform(-0.1, 0.1),
+                             rng.uniform(0.18, 0.45)])
+        T_want = make_T(R, board_at - R @ T_TOOL_BOARD[:3, 3])
+        T = cell.reachable_tool_pose(T_want, yaw_search=False)
+        if T is None:
+            continue
+        try:
+            cell.move_tool(T, 0.6)
+        except CellError:
+            cell.home()
+            continue
+        T_base_tool = cell.tool_pose()
+        cell.show_board(T_base_tool @ T_TOOL_BOARD)
+        if not cell.board_unobstructed("overhead"):
+            continue
+        rgb = cell.capture("overhead").rgb
+        if not board_visible(rgb, cell_board()):
+            continue
+        written.append(save_png(folder / f"view_{len(poses):02d}.png", rgb))
+        poses.append(T_base_tool.tolist())
+    write_json_atomic(folder / "tool_poses.json", {"T_base_tool": poses})
+    cell.show_board(None)
+    cell.home()
     return written
 
 

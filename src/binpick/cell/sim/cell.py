@@ -17,13 +17,15 @@ import dataclasses
 import mujoco
 import numpy as np
 
+from binpick.cell.cell_file import calibrated_models, load_cell_file
 from binpick.cell.description import CellDescription
 from binpick.cell.interface import Frame
 from binpick.cell.sim.config import CAMERA_NAMES, SimCellConfig
+from binpick.cell.sim.depth_sensor import simulate_depth
 from binpick.cell.sim.faults import bump_velocities, corrupt_frame
 from binpick.cell.sim.ik import ArmIK
 from binpick.cell.sim.jaw_gripper import JawGripper
-from binpick.cell.sim.lens import add_depth_noise, add_sensor_noise
+from binpick.cell.sim.lens import add_sensor_noise
 from binpick.cell.sim.lights import apply_light_preset, set_ring_light
 from binpick.cell.sim.model_index import ModelIndex, index_model
 from binpick.cell.sim.motion import ArmMotion
@@ -38,6 +40,7 @@ from binpick.cell.sim.truth_queries import GroundTruthQueries
 from binpick.cell.sim.workspace_layout import cell_workspace, in_box_xy
 from binpick.cell.workspace import WorkspaceLimits
 from binpick.errors import ConfigError, UnknownNameError, WorkspaceViolationError
+from binpick.geometry.camera import CameraIntrinsics
 
 
 class SimCell(GroundTruthQueries, PhotoStaging):
@@ -158,12 +161,16 @@ class SimCell(GroundTruthQueries, PhotoStaging):
         return self._workspace
 
     def describe(self) -> CellDescription:
-        """The cameras as configured (the simulator's own models: a real cell reports its calibration),
-        the tool, the bin and the tray."""
+        """The cameras, the tool, the bin and the tray. The cameras are the simulator's own models, or with
+        ``calibration`` (a ``cell.yaml``) set, what calibration measured, as a real cell reports them."""
         if self._description is None:
             mujoco.mj_forward(self.model, self.data)
             poses = {n: self.rig.T_world_camera(self.data, n) for n in self.camera_names}
-            self._description = sim_description(self.config, self.setups, poses, self.motion.measured_tool_pose())
+            own = sim_description(self.config, self.setups, poses, self.motion.measured_tool_pose())
+            if self.config.calibration is not None:
+                models = calibrated_models(load_cell_file(self.config.calibration), {c.name: c for c in own.cameras})
+                own = dataclasses.replace(own, cameras=tuple(models[c.name] for c in own.cameras))
+            self._description = own
         return self._description
 
     def capture(self, camera: str) -> Frame:
@@ -183,12 +190,25 @@ class SimCell(GroundTruthQueries, PhotoStaging):
             meta["corrupted"] = True
         self._last_frames[camera] = rgb
         depth = self.rig.sensor_depth_m(self.data, camera) if setup.config.has_depth else None
-        if depth is not None and setup.config.depth_noise_m > 0:
-            depth = add_depth_noise(depth, setup.config.depth_noise_m, self._rng_noise)
+        if depth is not None:  # holes, flying pixels, noise, quantisation (depth_sensor); registered: dark dropout
+            registered = setup.depth_intrinsics is None
+            depth = simulate_depth(depth, setup.intrinsics if registered else setup.depth_intrinsics,
+                                   setup.config.depth_sensor, setup.config.depth_noise_m, self._rng_noise,
+                                   rgb if registered else None)
         if setup.depth_intrinsics is not None:  # a separate depth sensor: its own pixels (interface.depth_intrinsics)
             meta["depth_intrinsics"] = setup.depth_intrinsics
-        return Frame(camera, rgb, depth, setup.intrinsics, self.rig.T_world_camera(self.data, camera),
-                     float(self.data.time), meta)
+        intrinsics, T_base_camera = self._reported_model(camera)
+        return Frame(camera, rgb, depth, intrinsics, T_base_camera, float(self.data.time), meta)
+
+    def _reported_model(self, camera: str) -> tuple[CameraIntrinsics, np.ndarray]:
+        """The intrinsics and pose a frame of ``camera`` carries: the simulator's own, or with
+        ``calibration`` set, the calibrated model (a tool camera at the measured tool pose)."""
+        if self.config.calibration is None:
+            return self.setups[camera].intrinsics, self.rig.T_world_camera(self.data, camera)
+        model = self.describe().camera(camera)
+        if model.mount == "fixed":
+            return model.intrinsics, np.asarray(model.T_mount_camera, float)
+        return model.intrinsics, self.motion.measured_tool_pose() @ np.asarray(model.T_mount_camera, float)
 
     def move_tool(self, T_base_tool: np.ndarray, speed_m_s: float | None = None) -> None:
         self.motion.move_linear(np.asarray(T_base_tool, float), speed_m_s, self._check_path)

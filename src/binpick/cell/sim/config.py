@@ -18,6 +18,50 @@ Dist5 = tuple[float, float, float, float, float]
 
 
 @dataclass(frozen=True)
+class DepthSensorModel:
+    """How a camera's depth sensor fails (:mod:`binpick.cell.sim.depth_sensor`): an active stereo or
+    structured-light sensor whose projector (or second camera) sits ``baseline_m`` along the camera's
+    x axis. Holes (depth 0) where the projector cannot see the point (the shadow beside a near
+    surface), on depth edges, on steep surfaces and on dark ones, in small speckle blobs; flying
+    pixels between the two sides of a depth edge; depth quantised in steps of ``disparity_step_px`` of disparity
+    (Δz = z² · q / (f · b)). The Gaussian noise (``CameraConfig.depth_noise_m``) comes on top.
+
+    The defaults are matched to real RGB-D frames of bins (``binpick bench depth``): inside the bin,
+    their holes near depth edges, on flat areas and their flying pixels. ``enabled=false`` gives
+    the ideal render plus the Gaussian noise, as before the model existed.
+    """
+
+    enabled: bool = True
+    baseline_m: float = 0.075  # projector offset along the camera's +x (negative: −x); 0: no shadows, no quantisation
+    shadow_tol_m: float = 0.003  # a point is shadowed when the projector sees a surface this much nearer on its ray
+    steep_angle_deg: float = 80.0  # incidence (surface normal to viewing ray) with a dropout probability of ½
+    steep_softness_deg: float = 3.0  # width of the logistic rise of that probability
+    dark_intensity: float = 0.06  # grey level (0..1 of the colour image) below which dark surfaces drop out
+    dark_dropout: float = 0.8  # dropout probability of a black pixel (falls linearly to 0 at dark_intensity)
+    speckle_fraction: float = 0.025  # expected share of pixels in random small hole blobs
+    speckle_radius_px: int = 2  # radius of a speckle blob
+    edge_step_m: float = 0.02  # a depth edge: 4-neighbours this far apart
+    edge_dropout: float = 0.5  # dropout probability of a pixel on or near a depth edge (the match straddles it)
+    edge_dropout_px: int = 1  # "near": within this many pixels of an edge pixel
+    flying_fraction: float = 0.15  # share of the edge pixels that take a depth between the two sides
+    disparity_step_px: float = 0.03125  # subpixel disparity step q (1/32 px); 0: no quantisation
+
+    def __post_init__(self) -> None:
+        checks = {
+            "shadow_tol_m": self.shadow_tol_m >= 0, "steep_softness_deg": self.steep_softness_deg > 0,
+            "steep_angle_deg": 0 < self.steep_angle_deg <= 90, "dark_intensity": 0 <= self.dark_intensity <= 1,
+            "dark_dropout": 0 <= self.dark_dropout <= 1, "speckle_fraction": 0 <= self.speckle_fraction < 1,
+            "speckle_radius_px": 0 <= self.speckle_radius_px <= 32, "edge_step_m": self.edge_step_m > 0,
+            "edge_dropout": 0 <= self.edge_dropout <= 1, "edge_dropout_px": 0 <= self.edge_dropout_px <= 16,
+            "flying_fraction": 0 <= self.flying_fraction <= 1, "disparity_step_px": self.disparity_step_px >= 0,
+            "baseline_m": abs(self.baseline_m) <= 1.0,
+        }
+        for name, ok in checks.items():
+            if not ok:
+                raise ConfigError(f"depth_sensor.{name} = {getattr(self, name)} is out of range")
+
+
+@dataclass(frozen=True)
 class CameraConfig:
     """One camera: resolution, vertical field of view, lens distortion, noise.
 
@@ -30,6 +74,9 @@ class CameraConfig:
     depth noise. Its frames then carry ``meta["depth_intrinsics"]``
     (:func:`binpick.cell.interface.depth_intrinsics`).
     The cell setting ``cameras.overhead.depth_size_px=512,424`` gives the overhead camera a Kinect's.
+    A depth camera's ``depth_sensor`` (:class:`DepthSensorModel`, on by default) puts a real sensor's
+    holes, flying pixels and quantisation into its depth, e.g. ``cameras.overhead.depth_sensor.baseline_m=0.075``
+    or ``cameras.overhead.depth_sensor.enabled=false``.
     """
 
     name: str
@@ -42,6 +89,7 @@ class CameraConfig:
     depth_noise_m: float = 0.0  # gaussian depth noise σ at 1 m; grows with the square of the depth
     depth_size_px: tuple[int, int] | None = None  # (width, height) of a separate depth sensor; None: registered
     depth_fovy_deg: float | None = None  # the separate depth sensor's vertical field of view; None: fovy_deg
+    depth_sensor: DepthSensorModel = field(default_factory=DepthSensorModel)  # holes, flying pixels, quantisation
 
     def __post_init__(self) -> None:
         if self.name not in CAMERA_NAMES:
@@ -218,6 +266,7 @@ class SimCellConfig:
     seal_max_spread_m: float = 0.003  # lip-to-surface spread tolerated by the pressure switch
     timestep_s: float = 0.002
     control_dt_s: float = 0.02
+    calibration: str | None = None  # a cell.yaml: the camera models the cell reports (None: the simulator's own)
 
     def __post_init__(self) -> None:
         if self.light not in LIGHT_PRESETS:
@@ -237,11 +286,16 @@ class SimCellConfig:
         raise UnknownNameError("camera", name, CAMERA_NAMES)
 
     def to_dict(self) -> dict:
-        """The config as plain data; a camera's unset depth-sensor fields (None) are left out, so the
-        dict, and every cache key made from it, is what it was before cameras could have one."""
+        """The config as plain data; a camera's unset depth-sensor fields (None), and its depth sensor
+        model where it has no effect (no depth, or ``enabled=false``), are left out, so the dict, and
+        every cache key made from it, is what it was before cameras could have them."""
         d = dataclasses.asdict(self)
+        if d["calibration"] is None:
+            del d["calibration"]
         for cam in d["cameras"]:
             for k in ("depth_size_px", "depth_fovy_deg"):
                 if cam[k] is None:
                     del cam[k]
+            if not (cam["has_depth"] and cam["depth_sensor"]["enabled"]):  # no effect: keys as before the model
+                del cam["depth_sensor"]
         return d
