@@ -18,7 +18,7 @@ from binpick.bench.depth_measures import (
     hole_fraction,
 )
 
-REAL = Path("/work/shared/data")
+REAL = Path(__file__).resolve().parents[2].parent / "shared" / "data"
 
 
 def _step(near_m: float = 0.9, far_m: float = 1.0) -> np.ndarray:

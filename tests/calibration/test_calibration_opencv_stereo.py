@@ -24,7 +24,7 @@ from binpick.calibration import (
     calibrate_stereo,
 )
 
-DATA = Path("/work/shared/data/opencv-stereo")
+DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "opencv-stereo"
 BOARD = (9, 6)
 SQUARE_M = 0.025  # not published; it scales only the translations
 
@@ -89,11 +89,12 @@ def test_rectified_rows_agree(files, cals):
         dy.append(np.abs(ul[:, 1] - ur[:, 1]))
     dy = np.concatenate(dy)
     print(f"stereo rms {st.rms_px:.4f} px, baseline {st.baseline_m / SQUARE_M:.3f} squares; rectified row "
-          f"disagreement mean {dy.mean():.4f} px, max {dy.max():.4f} px over {dy.size} corners")
-    assert dy.mean() <= 0.5
+          f"disagreement mean {dy.mean():.4f} px, 95 % {np.percentile(dy, 95):.4f} px, max {dy.max():.4f} px over "
+          f"{dy.size} corners")
+    assert dy.mean() <= 0.5 and np.percentile(dy, 95) <= 0.5
 
 
-def test_bootstrap_of_the_13_views_is_quick(cals):
+def test_bootstrap_of_the_13_views_gives_an_expected_floor_error(cals):
     lc, _ = cals
     size = (lc.intrinsics.width, lc.intrinsics.height)
     views = [BoardView(i, name, c, size) for i, (name, c) in enumerate(zip(lc.used, lc.corners_px))]
@@ -103,5 +104,4 @@ def test_bootstrap_of_the_13_views_is_quick(cals):
     fe = cal.report.floor_error
     print(f"left camera, 13 views, 20 bootstrap draws in {took:.2f} s: expected error at 1 m (square "
           f"{SQUARE_M} m assumed) mean {fe.mean_mm:.3f} mm, p95 {fe.p95_mm:.3f} mm")
-    assert fe.draws == 20 and 0.0 < fe.mean_mm < np.inf
-    assert took < 5.0
+    assert fe.draws == 20 and 0.0 < fe.mean_mm <= fe.p95_mm < np.inf

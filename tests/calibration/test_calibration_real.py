@@ -10,7 +10,7 @@ import pytest
 
 from binpick.calibration import board_object_points, calibrate_camera, calibration_summary
 
-DATA = Path("/work/shared/data/webcam-chessboard")
+DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "webcam-chessboard"
 SQUARE_M = 0.025  # not documented in the data's README; it scales only the poses
 
 

@@ -33,7 +33,8 @@ def test_bad_intrinsics_files_are_named(tmp_path, text, match):
     (tmp_path / "c.yaml").write_text(text)
     with pytest.raises(CalibrationError, match=match) as e:
         read_intrinsics(tmp_path / "c.yaml")
-    assert "calibrate camera" in str(e.value) and "\n" not in str(e.value)
+    assert "camera calibration" in str(e.value) and "\n" not in str(e.value)
+    assert e.value.hint is not None and e.value.hint.step == "calibrate_camera"
     with pytest.raises(CalibrationError, match="does not exist"):
         read_intrinsics(tmp_path / "none.yaml")
 

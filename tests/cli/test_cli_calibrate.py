@@ -111,12 +111,17 @@ def test_calibrate_handeye_eye_to_hand_recovers_the_fixed_camera(tmp_path, rays)
     r = _binpick("calibrate", "camera", *common, "--fix-k3", "--draws", "0", "--out", str(tmp_path / "cam.yaml"))
     assert r.returncode == 0, r.stderr
     r = _binpick("calibrate", "handeye", *common, "--mode", "eye-to-hand", "--camera", str(tmp_path / "cam.yaml"),
-                 "--poses", str(tmp_path / "poses.json"), "--draws", "10", "--json", str(tmp_path / "he.json"))
+                 "--poses", str(tmp_path / "poses.json"), "--draws", "10", "--json", str(tmp_path / "he.json"),
+                 "--out", str(tmp_path / "overhead.pose.yaml"))
     assert r.returncode == 0, r.stderr
     print(r.stdout.strip())
+    from binpick.cell.camera_files import read_pose
+
+    pose_file = read_pose(tmp_path / "overhead.pose.yaml", "T_base_camera")  # the pose file cell.yaml names
     got = json.loads((tmp_path / "he.json").read_text())
     assert "T_tool_camera" not in got and got["frame"] == "T_base_camera" and got["mode"] == "eye-to-hand"
     T = np.asarray(got["T_base_camera"])
+    np.testing.assert_allclose(pose_file, T, atol=1e-9)
     err_mm = 1e3 * np.linalg.norm(T[:3, 3] - T_base_camera[:3, 3])
     print(f"eye-to-hand via the CLI: T_base_camera translation error {err_mm:.3f} mm, rotation error "
           f"{np.rad2deg(rotation_angle_between(T[:3, :3], T_base_camera[:3, :3])):.4f} deg")

@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 
 from binpick.cli.main import app
 
-DATA = Path("/work/shared/data")
+DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data"
 SETS = {
     "arc-bins": ("cam0.yaml", "0.0001"),
     "uois-tabletop": ("camera.yaml", "0.001"),

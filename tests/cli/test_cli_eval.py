@@ -12,7 +12,8 @@ from typer.testing import CliRunner
 from binpick.cli.main import app
 
 SIZES = [(160, 88), (240, 180), (320, 176), (200, 150), (176, 132), (288, 162)]  # (W, H): 16:9 and 4:3
-LABELME_EXAMPLES = Path("/work/shared/data/labelme-examples/examples/instance_segmentation/data_annotated")
+SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "data"
+LABELME_EXAMPLES = SHARED / "labelme-examples" / "examples" / "instance_segmentation" / "data_annotated"
 
 
 def _octagon(cx, cy, r):

@@ -93,3 +93,14 @@ def test_truth_keeps_the_simulators_models(calibrated):
     assert with_camera_models(cfg).calibration == cfg.calibration  # an explicit calibration is kept
     with pytest.raises(Exception, match="cameras.models.*calibrated, truth"):
         CameraModelsConfig(models="guess")  # type: ignore[arg-type]
+
+
+def test_a_given_cell_file_is_reported_without_calibrating(calibrated, tmp_path):
+    cfg, _ = calibrated
+    given = with_camera_models(SimCellConfig(n_parts=0), CameraModelsConfig(cell_file=cfg.calibration),
+                               root=tmp_path / "empty-cache")
+    assert given.calibration == cfg.calibration and not (tmp_path / "empty-cache").exists()
+    from binpick.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="does not exist"):
+        with_camera_models(SimCellConfig(n_parts=0), CameraModelsConfig(cell_file=str(tmp_path / "nope.yaml")))

@@ -23,6 +23,8 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
+from binpick.geometry.plane_fit import fit_plane
+
 __all__ = [
     "EdgeParams",
     "depth_measures",
@@ -136,23 +138,10 @@ def floor_region(empty_depth_m: np.ndarray, fx: float, fy: float, cx: float, cy:
         return np.zeros(valid.shape, bool)
     P = _points(empty_depth_m, fx, fy, cx, cy)
     pts = P[valid][:: max(1, int(valid.sum()) // 20000)]
-    rng = np.random.default_rng(seed)
-    best, best_n = None, -1
-    for _ in range(iterations):
-        a, b, c = pts[rng.choice(len(pts), 3, replace=False)]
-        n = np.cross(b - a, c - a)
-        if np.linalg.norm(n) < 1e-9:
-            continue
-        n /= np.linalg.norm(n)
-        k = int((np.abs((pts - a) @ n) < tol_m).sum())
-        if k > best_n:
-            best, best_n = (n, float(n @ a)), k
-    n, off = best
-    for _ in range(2):  # refit to the inliers (least squares through their centroid)
-        inl = pts[np.abs(pts @ n - off) < tol_m]
-        c = inl.mean(axis=0)
-        n = np.linalg.svd(inl - c, full_matrices=False)[2][-1]
-        off = float(n @ c)
+    fit = fit_plane(pts, np.random.default_rng(seed), iterations, tol_m, min_points=3)
+    if fit is None:
+        return np.zeros(valid.shape, bool)
+    n, off = fit.normal, float(fit.normal @ fit.point)
     on = valid & (np.abs(P @ n - off) < tol_m)
     count, labels, stats, _ = cv2.connectedComponentsWithStats(on.astype(np.uint8), connectivity=8)
     if count < 2:

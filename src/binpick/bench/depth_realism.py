@@ -62,7 +62,7 @@ Pinhole = tuple[float, float, float, float]  # fx, fy, cx, cy (pixels)
 class DepthRealismConfig:
     """What ``bench depth`` measures."""
 
-    real_dir: Path = Path("/work/shared/data")  # holds arc-bins/ and uois-tabletop/; missing: skipped
+    real_dir: Path = Path("../shared/data")  # holds arc-bins/ and uois-tabletop/; missing: skipped
     cell_frames: int = 4
     first_seed: int = 0
     parts: tuple[str, ...] = ("cuboid", "octagonal_prism")

@@ -76,16 +76,8 @@ def render_board(
         ``(H, W)`` uint8 image.
     """
     cols, rows = check_board(board_cols_rows)
-    T = _check_T(T_camera_board, "T_camera_board")
-    R, t = T[:3, :3], T[:3, 3]
-    n = R[:, 2]
-    d = np.concatenate([rays_xy, np.ones(rays_xy.shape[:2] + (1,))], axis=2)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        lam = (n @ t) / (d @ n)
-        P = d * lam[..., None] - t
-        X = P @ R[:, 0] / square_m + 1.0  # in squares, 0 at the board's outer square corner
-        Y = P @ R[:, 1] / square_m + 1.0
-    ok = np.isfinite(lam) & (lam > 0)
+    X, Y, ok = _plane_coords_m(rays_xy, _check_T(T_camera_board, "T_camera_board"))
+    X, Y = X / square_m + 1.0, Y / square_m + 1.0  # in squares, 0 at the board's outer square corner
     inside = ok & (X >= 0) & (X < cols + 1) & (Y >= 0) & (Y < rows + 1)
     on_card = ok & (X >= -margin_squares) & (X < cols + 1 + margin_squares) & \
         (Y >= -margin_squares) & (Y < rows + 1 + margin_squares)
@@ -99,6 +91,19 @@ def render_board(
     if noise_sigma > 0:
         img = img + (rng or np.random.default_rng(0)).normal(0.0, noise_sigma, img.shape)
     return np.clip(np.round(img), 0, 255).astype(np.uint8)
+
+
+def _plane_coords_m(rays_xy: np.ndarray, T_camera_plane: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where each ray ``(H, W, 2)`` (normalised image coordinates, z = 1) meets the plane ``z = 0`` of the frame
+    ``T_camera_plane``: ``(X, Y, hit)``, the plane's x and y in metres and whether the ray meets it in front."""
+    R, t = T_camera_plane[:3, :3], T_camera_plane[:3, 3]
+    n = R[:, 2]
+    d = np.concatenate([rays_xy, np.ones(rays_xy.shape[:2] + (1,))], axis=2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam = (n @ t) / (d @ n)
+        P = d * lam[..., None] - t
+        X, Y = P @ R[:, 0], P @ R[:, 1]
+    return X, Y, np.isfinite(lam) & (lam > 0)
 
 
 def _card_outline(cols: int, rows: int, square_m: float, margin_squares: float) -> np.ndarray:
@@ -321,16 +326,7 @@ def render_target(
     Returns:
         ``(H, W)`` uint8 image.
     """
-    T = _check_T(T_camera_target, "T_camera_target")
-    R, t = T[:3, :3], T[:3, 3]
-    n = R[:, 2]
-    d = np.concatenate([rays_xy, np.ones(rays_xy.shape[:2] + (1,))], axis=2)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        lam = (n @ t) / (d @ n)
-        P = d * lam[..., None] - t
-        X = P @ R[:, 0]
-        Y = P @ R[:, 1]
-    ok = np.isfinite(lam) & (lam > 0)
+    X, Y, ok = _plane_coords_m(rays_xy, _check_T(T_camera_target, "T_camera_target"))
     X, Y = np.where(ok, X, 1e9), np.where(ok, Y, 1e9)
     x0, y0, x1, y1 = _card_rect_m(spec, margin_m)
     on_card = ok & (X >= x0) & (X < x1) & (Y >= y0) & (Y < y1)

@@ -30,15 +30,20 @@ _MAKE_INTR = "write it with the camera calibration (OpenCV FileStorage YAML: cam
 _MAKE_POSE = "write it with the hand-eye calibration, or as 4 rows of 4 numbers (metres)"
 
 
+def _step(what: str):
+    """The workflow step that writes a ``what`` file (the camera calibration), or None."""
+    return "calibrate_camera" if what == "camera" else None
+
+
 def _open(path: Path, what: str, fix: str) -> cv2.FileStorage:
     if not path.is_file():
-        raise CalibrationError(f"{what} file {path} does not exist; {fix}")
+        raise CalibrationError(f"{what} file {path} does not exist; {fix}", step=_step(what))
     try:
         fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_FORMAT_YAML)
     except (cv2.error, SystemError):  # OpenCV's parser raises SystemError on malformed YAML
         fs = None
     if fs is None or not fs.isOpened():
-        raise CalibrationError(f"{what} file {path} is not OpenCV FileStorage YAML; {fix}")
+        raise CalibrationError(f"{what} file {path} is not OpenCV FileStorage YAML; {fix}", step=_step(what))
     return fs
 
 
@@ -59,9 +64,9 @@ def read_intrinsics(path: str | os.PathLike) -> CameraIntrinsics:
     finally:
         fs.release()
     if K is None or np.shape(K) != (3, 3):
-        raise CalibrationError(f"camera file {path} has no 3x3 camera_matrix; {_MAKE_INTR}")
+        raise CalibrationError(f"camera file {path} has no 3x3 camera_matrix; {_MAKE_INTR}", step="calibrate_camera")
     if size is None:
-        raise CalibrationError(f"camera file {path} lacks image_width/image_height; add them (pixels) or {_MAKE_INTR}")
+        raise CalibrationError(f"camera file {path} lacks image_width/image_height; add them (pixels) or {_MAKE_INTR}", step="calibrate_camera")
     if dist.size > 5 and np.any(np.abs(dist[5:]) > 0):
         raise CalibrationError(f"camera file {path} has {dist.size} distortion coefficients; binpick models k1, k2, "
                                "p1, p2, k3 only: recalibrate without the rational/thin-prism model")
@@ -71,7 +76,7 @@ def read_intrinsics(path: str | os.PathLike) -> CameraIntrinsics:
     try:
         return CameraIntrinsics(size[0], size[1], K[0, 0], K[1, 1], K[0, 2], K[1, 2], tuple(float(v) for v in d5))
     except ValueError as e:
-        raise CalibrationError(f"camera file {path}: {e}; {_MAKE_INTR}") from None
+        raise CalibrationError(f"camera file {path}: {e}; {_MAKE_INTR}", step="calibrate_camera") from None
 
 
 def intrinsics_yaml(intr: CameraIntrinsics, extra: dict[str, float] | None = None) -> str:

@@ -75,6 +75,16 @@ def models(
     results.print(f"→ {json_out}")
 
 
+CellFileOpt = Annotated[Path | None, typer.Option(
+    "--cell", help="A cell.yaml: the camera models its calibration files give are the ones the cell reports "
+                   "(instead of calibrating in the cell); the bench's own parts and scenes stay.")]
+
+
+def _with_cell_file(overrides: list[str] | None, cell_file: Path | None) -> list[str]:
+    """The bench overrides plus ``cameras.cell_file`` when ``--cell`` names a file."""
+    return list(overrides or []) + ([f"cameras.cell_file={cell_file}"] if cell_file is not None else [])
+
+
 @bench_app.command("depth")
 @friendly_errors(cell="--cell")
 def depth(
@@ -82,7 +92,7 @@ def depth(
     frames: Annotated[int, typer.Option("--frames", help="Cell frames to measure (bins of seeds 0, 1, …).")] = 4,
     real_dir: Annotated[Path, typer.Option(
         "--real-dir", help="Folder holding arc-bins/ and uois-tabletop/ (real RGB-D frames); missing: skipped.")
-    ] = Path("/work/shared/data"),
+    ] = Path("../shared/data"),
     cell_overrides: Annotated[list[str] | None, typer.Option(
         "--cell", help="A cell config field, e.g. --cell cameras.overhead.depth_sensor.baseline_m=0.05.")] = None,
 ) -> None:
@@ -122,6 +132,7 @@ def two_level(
     part: Annotated[str, typer.Option("--part", help="Part type: a built-in name or an STL/OBJ path.")] = "cuboid",
     overrides: Annotated[list[str] | None, typer.Option(
         "--set", help="Override a bench config field, e.g. --set table1_trials=10.")] = None,
+    cell_file: CellFileOpt = None,
 ) -> None:
     """Seed 000 in the cell: Table 1 (datasets A–D × light), Fig 9, Fig 11 F1, §4.3 picks."""
     ensure_offscreen_gl()
@@ -133,7 +144,7 @@ def two_level(
     from binpick.config_override import apply_overrides
 
     cfg = TwoLevelBenchConfig.quick() if quick else TwoLevelBenchConfig()
-    cfg = apply_overrides(dataclasses.replace(cfg, part=part), list(overrides or []))
+    cfg = apply_overrides(dataclasses.replace(cfg, part=part), _with_cell_file(overrides, cell_file))
     result = run_two_level_bench(cfg, lambda m: console.print(f"[cyan]{m}"))
     write_json_atomic(json_out, result)
     md, report = write_bench_report(result, json_out.parent)
@@ -148,10 +159,11 @@ def unet_watershed(
     quick: Annotated[bool, typer.Option("--quick", help="Fewer sizes, bins and picks (within 15 minutes).")] = False,
     overrides: Annotated[list[str] | None, typer.Option(
         "--set", help="Override a bench config field, e.g. --set pick_episodes=4.")] = None,
+    cell_file: CellFileOpt = None,
 ) -> None:
     """Seed 002 in the cell: validation/test mean IoU, Table 2 instance F1, pick-point error, picks, sorting,
     and the same against the number of training images."""
-    _run_staged_bench(json_out, "unet_watershed", "UNetWatershedBenchConfig", quick, overrides)
+    _run_staged_bench(json_out, "unet_watershed", "UNetWatershedBenchConfig", quick, _with_cell_file(overrides, cell_file))
 
 
 @bench_app.command("pose-hierarchy")
@@ -162,10 +174,11 @@ def pose_hierarchy(
                                                         "minutes).")] = False,
     overrides: Annotated[list[str] | None, typer.Option(
         "--set", help="Override a bench config field, e.g. --set episodes=4.")] = None,
+    cell_file: CellFileOpt = None,
 ) -> None:
     """Seed 001 in the cell: success with horizontal and with inclined parts, selection phase, eq (7.1),
     missed occlusions, pose errors, per-model ms / memory / training time, HOG time."""
-    _run_staged_bench(json_out, "pose_hierarchy", "PoseHierarchyBenchConfig", quick, overrides)
+    _run_staged_bench(json_out, "pose_hierarchy", "PoseHierarchyBenchConfig", quick, _with_cell_file(overrides, cell_file))
 
 
 @bench_app.command("selfsup-grasp")
@@ -176,10 +189,11 @@ def selfsup_grasp(
                                                         "minutes).")] = False,
     overrides: Annotated[list[str] | None, typer.Option(
         "--set", help="Override a bench config field, e.g. --set test_scenes=4.")] = None,
+    cell_file: CellFileOpt = None,
 ) -> None:
     """Seed 003 in the cell: Table 3 (sampling methods), Table 4 (patches vs errors and time), mask AP,
     grasp success in cluttered bins."""
-    _run_staged_bench(json_out, "selfsup_grasp", "SelfSupGraspBenchConfig", quick, overrides)
+    _run_staged_bench(json_out, "selfsup_grasp", "SelfSupGraspBenchConfig", quick, _with_cell_file(overrides, cell_file))
 
 
 def _run_staged_bench(json_out: Path, recipe: str, config_class: str, quick: bool, overrides: list[str] | None) -> None:

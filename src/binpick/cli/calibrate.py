@@ -199,6 +199,9 @@ def handeye(
     method: Annotated[str, typer.Option("--method", help="OpenCV method: tsai, park, horaud, andreff, daniilidis.")]
     = "park",
     json_out: JsonOpt = None,
+    pose_out: Annotated[Path | None, typer.Option("--out", help="Write the transform as OpenCV FileStorage YAML "
+                                                                "(T_tool_camera or T_base_camera), the pose file "
+                                                                "of a camera in cell.yaml.")] = None,
     fix_k3: FixK3Opt = True,
     floor_distance: Annotated[float | None, typer.Option("--floor-distance", help="Working distance of the "
                                                                                   "expected error, metres "
@@ -243,6 +246,10 @@ def handeye(
     if cal is not None:
         out["camera"] = calibration_summary(cal)
     _write_json(json_out, out)
+    if pose_out is not None:
+        from binpick.cell.camera_files import write_pose
+
+        write_pose(pose_out, he.frame, he.T)
     t = he.T[:3, 3]
     results.print(f"{he.frame} translation ({', '.join(f'{1e3 * v:.1f}' for v in t)}) mm over {len(he.used)} views "
                   f"({len(he.skipped)} skipped)")

@@ -19,6 +19,7 @@ import numpy as np
 from binpick.errors import ConfigError, ImageError
 from binpick.geometry.camera import CameraIntrinsics
 from binpick.geometry.depth import normal_image, xyz_image
+from binpick.geometry.plane_fit import fit_plane
 
 __all__ = ["DepthSegmentConfig", "DepthSegment", "Plane", "fit_support_plane", "segment_depth", "covered_by"]
 
@@ -107,28 +108,8 @@ def fit_support_plane(xyz: np.ndarray, valid: np.ndarray, cfg: DepthSegmentConfi
         return None
     rng = np.random.default_rng(cfg.ransac_seed)
     sample = pts[rng.choice(len(pts), size=min(len(pts), 4000), replace=False)]
-    best, best_n = None, -1
-    tol = cfg.support_tolerance_m
-    for _ in range(cfg.ransac_iterations):
-        a, b, c = sample[rng.choice(len(sample), 3, replace=False)]
-        n = np.cross(b - a, c - a)
-        norm = np.linalg.norm(n)
-        if norm < 1e-9:
-            continue
-        n = n / norm
-        count = int(np.count_nonzero(np.abs(sample @ n - n @ a) < tol))
-        if count > best_n:
-            best, best_n = (n, float(n @ a)), count
-    if best is None:
-        return None
-    n, d = best
-    inl = sample[np.abs(sample @ n - d) < tol]
-    centre = inl.mean(axis=0)
-    _, _, vt = np.linalg.svd(inl - centre, full_matrices=False)
-    n = vt[2] / np.linalg.norm(vt[2])
-    if n[2] > 0:  # towards the camera: the camera looks along +z
-        n = -n
-    return Plane(n, float(n @ centre))
+    fit = fit_plane(sample, rng, cfg.ransac_iterations, cfg.support_tolerance_m, min_points=3)
+    return None if fit is None else Plane(fit.normal, float(fit.normal @ fit.point))
 
 
 def _fill_speckle(depth_m: np.ndarray, max_px: int) -> np.ndarray:

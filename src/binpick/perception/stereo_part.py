@@ -27,7 +27,8 @@ from binpick.perception.blobs import Blob, find_blobs, nearest_blob
 from binpick.perception.overhead_locate import Suppressed
 from binpick.perception.part_look import LookConfig, PartLook, looks_like_part
 from binpick.perception.stereo_equations import is_parallel_pair, point_general, point_parallel
-from binpick.perception.stereo_surface import (PlaneFit, disparity, fit_plane, points_left, rectified_mask,
+from binpick.geometry.plane_fit import PlaneFit, fit_plane
+from binpick.perception.stereo_surface import (disparity, points_left, rectified_mask,
                                                rectify)
 
 __all__ = ["StereoConfig", "StereoEstimate", "locate_in_pair"]

@@ -16,7 +16,7 @@ import numpy as np
 
 from binpick.geometry.camera import CameraIntrinsics
 
-__all__ = ["Rectification", "rectify", "disparity", "rectified_mask", "points_left", "fit_plane", "PlaneFit"]
+__all__ = ["Rectification", "rectify", "disparity", "rectified_mask", "points_left"]
 
 
 @dataclass(frozen=True)
@@ -86,36 +86,3 @@ def points_left(rect: Rectification, disp: np.ndarray, mask_rect: np.ndarray) ->
     return P_rect @ rect.R1  # rectified → left camera frame (R1 maps left → rectified)
 
 
-@dataclass(frozen=True)
-class PlaneFit:
-    """A plane ``n · P = n · point`` fitted to camera-frame points; ``normal`` faces the camera."""
-
-    point: np.ndarray  # (3,) centroid of the inliers, metres
-    normal: np.ndarray  # (3,) unit, n_z < 0 (towards the camera)
-    inliers: int
-    rms_m: float
-
-
-def fit_plane(P: np.ndarray, rng: np.random.Generator, iterations: int = 60, tol_m: float = 0.002,
-              min_points: int = 30) -> PlaneFit | None:
-    """RANSAC plane through ``(N, 3)`` points, refined by least squares on its inliers; None if too few."""
-    if len(P) < min_points:
-        return None
-    best = None
-    for _ in range(iterations):
-        a, b, c = P[rng.choice(len(P), 3, replace=False)]
-        n = np.cross(b - a, c - a)
-        if np.linalg.norm(n) < 1e-12:
-            continue
-        n /= np.linalg.norm(n)
-        inl = np.abs((P - a) @ n) < tol_m
-        if best is None or inl.sum() > best.sum():
-            best = inl
-    if best is None or best.sum() < min_points:
-        return None
-    Q = P[best]
-    c = Q.mean(axis=0)
-    _, _, vt = np.linalg.svd(Q - c, full_matrices=False)
-    n = vt[2] if vt[2][2] < 0 else -vt[2]
-    rms = float(np.sqrt(np.mean(((Q - c) @ n) ** 2)))
-    return PlaneFit(c, n, int(best.sum()), rms)

@@ -43,11 +43,14 @@ class CameraModelsConfig:
             the simulator's own models.
         board_views: photos per calibration (overhead; board on the tool; wrist).
         seed: draws the board's and the tool's poses.
+        cell_file: a ``cell.yaml`` whose cameras' calibration files the cell reports instead of calibrating
+            (``models="calibrated"`` only); None: calibrate in the cell.
     """
 
     models: Literal["calibrated", "truth"] = "calibrated"
     board_views: int = 15
     seed: int = 0
+    cell_file: str | None = None
 
     def __post_init__(self) -> None:
         if self.models not in MODELS:
@@ -148,6 +151,11 @@ def with_camera_models(cfg: SimCellConfig, cam: CameraModelsConfig = CameraModel
         return dataclasses.replace(cfg, calibration=None)
     if cfg.calibration is not None:
         return cfg
+    if cam.cell_file is not None:
+        from binpick.cell.cell_file import load_cell_file
+
+        load_cell_file(cam.cell_file)  # a bad file fails here, in one line, before any work
+        return dataclasses.replace(cfg, calibration=str(Path(cam.cell_file).resolve()))
     return dataclasses.replace(cfg, calibration=str(calibrate_sim_cameras(cfg, cam, say, root)))
 
 

@@ -207,12 +207,14 @@ def edge_steps(depth_m: np.ndarray, step_m: float) -> np.ndarray:
     return np.where(np.abs(best) > step_m, best, 0.0).astype(np.float32)
 
 
-def flying_pixels(depth_m: np.ndarray, step_m: float, fraction: float, rng: np.random.Generator) -> np.ndarray:
+def flying_pixels(depth_m: np.ndarray, step_m: float, fraction: float, rng: np.random.Generator,
+                  steps: np.ndarray | None = None) -> np.ndarray:
     """A copy of ``depth_m`` in which ``fraction`` of the edge pixels (:func:`edge_steps`: a valid
     4-neighbour more than ``step_m`` away) take a depth between their own and that neighbour's:
-    ``z + t · (z_nb − z)``, ``t`` uniform in 0.15..0.85."""
+    ``z + t · (z_nb − z)``, ``t`` uniform in 0.15..0.85. ``steps``: :func:`edge_steps` of ``depth_m``
+    and ``step_m`` if already computed."""
     d = _check_depth(depth_m).astype(np.float32)
-    best = edge_steps(d, step_m)
+    best = edge_steps(d, step_m) if steps is None else steps
     pick = (best != 0) & (rng.random(d.shape) < fraction)
     t = rng.uniform(0.15, 0.85, size=d.shape).astype(np.float32)
     return np.where(pick, d + t * best, d).astype(np.float32)
@@ -267,14 +269,15 @@ def simulate_depth(depth_m: np.ndarray, intrinsics: CameraIntrinsics, model: Dep
             raise ValueError(f"rgb_u8 {np.shape(rgb_u8)} is not registered to the depth image {d.shape}")
         dark = dark_dropout_probability(grey_intensity(rgb_u8), model.dark_intensity, model.dark_dropout)
         p = 1.0 - (1.0 - p) * (1.0 - dark)
+    steps = edge_steps(d, model.edge_step_m)
     if model.edge_dropout > 0:
-        edge = (edge_steps(d, model.edge_step_m) != 0).astype(np.uint8)
+        edge = (steps != 0).astype(np.uint8)
         r = model.edge_dropout_px
         edge = cv2.dilate(edge, np.ones((2 * r + 1, 2 * r + 1), np.uint8)).astype(bool) if r else edge.astype(bool)
         p = np.where(edge, 1.0 - (1.0 - p) * (1.0 - model.edge_dropout), p)
     holes |= rng.random(d.shape) < p
     holes |= speckle_holes(d.shape, model.speckle_fraction, model.speckle_radius_px, rng)
-    out = flying_pixels(d, model.edge_step_m, model.flying_fraction, rng) if model.flying_fraction > 0 else d
+    out = flying_pixels(d, model.edge_step_m, model.flying_fraction, rng, steps) if model.flying_fraction > 0 else d
     out = np.where(holes, 0.0, out).astype(np.float32)
     if noise_sigma_at_1m > 0:
         out = add_depth_noise(out, noise_sigma_at_1m, rng)
