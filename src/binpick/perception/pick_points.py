@@ -171,12 +171,16 @@ def _best_face(own: np.ndarray, normals: np.ndarray, up_cam: np.ndarray, cfg: Pi
     cos_tilt = np.cos(np.radians(cfg.max_tilt_deg))
     for k in range(1, count):
         comp = cc == k
+        if not (comp & ok).any():  # filled holes alone, no measured face
+            continue
         radius = float(cv2.distanceTransform(np.pad(comp, 1).astype(np.uint8), cv2.DIST_L2, 3).max())
-        mean_n = np.nanmean(n[comp], axis=0)
+        mean_n = np.nanmean(n[comp & ok], axis=0)
         upright = float(mean_n @ up_cam) / max(float(np.linalg.norm(mean_n)), 1e-9) >= cos_tilt
         key = (upright, radius)
         if best_key is None or key > best_key:
             best, best_key = comp, key
+    if best is None:
+        return None
     out = np.zeros(own.shape, bool)
     out[v0:v1, u0:u1] = best
     return out
