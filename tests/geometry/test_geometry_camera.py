@@ -168,3 +168,21 @@ def test_shape_errors() -> None:
         pixel_to_plane(np.zeros(2), CAM, np.eye(3), np.zeros(3), np.ones(3))
     with pytest.raises(ValueError, match=r"plane_normal must have shape \(3,\)"):
         intersect_ray_plane(np.zeros(3), np.ones(3), np.zeros(3), np.ones(2))
+
+
+def test_a_window_and_a_strided_image_keep_every_pixel_ray():
+    from binpick.geometry.camera import CameraIntrinsics, crop_intrinsics, pixels_to_rays, strided_intrinsics
+
+    intr = CameraIntrinsics(640, 480, 600.0, 610.0, 319.5, 241.0, (-0.1, 0.03, 0.001, -0.0005, 0.0))
+    uv = np.array([[100.0, 50.0], [400.0, 300.0], [638.0, 2.0]])
+    win = crop_intrinsics(intr, (40, 400, 90, 640))
+    assert (win.width, win.height) == (550, 360)
+    np.testing.assert_allclose(pixels_to_rays(uv - [90, 40], win), pixels_to_rays(uv, intr), atol=1e-12)
+    half = strided_intrinsics(intr, 2)
+    assert (half.width, half.height) == (320, 240)
+    np.testing.assert_allclose(pixels_to_rays(uv / 2, half), pixels_to_rays(uv, intr), atol=1e-12)
+    assert strided_intrinsics(intr, 1) is intr
+    with pytest.raises(ValueError, match="inside"):
+        crop_intrinsics(intr, (0, 481, 0, 10))
+    with pytest.raises(ValueError, match="stride_px"):
+        strided_intrinsics(intr, 0)

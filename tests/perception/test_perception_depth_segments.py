@@ -79,3 +79,35 @@ def test_the_empty_reference_is_the_support():
     depth = np.where(depth < 1.0, depth, tilted)
     labels, segs, _, _ = segment_depth(depth, intr, empty_m=tilted)
     assert len(segs) == 1 and segs[0].height_m > 0.02
+
+
+def test_segments_carry_their_box_and_sites_in_it_are_the_same_as_over_the_whole_image():
+    depth, intr = _scene(2, ((-0.12, 0.0, 0.10, 0.08, 0.04), (0.12, 0.02, 0.08, 0.08, 0.06)), holes=True)
+    labels, segs, _, xyz = segment_depth(depth, intr)
+    for s in segs:
+        r0, r1, c0, c1 = s.box_px
+        assert s.mask[r0:r1, c0:c1].sum() == s.mask.sum()  # the box holds the whole mask
+        whole = suction_sites(xyz, labels, s.label, intr)
+        boxed = suction_sites(xyz, labels, s.label, intr, box_px=s.box_px)
+        assert [x.uv_px for x in boxed] == [x.uv_px for x in whole]
+        assert [x.score for x in boxed] == pytest.approx([x.score for x in whole])
+
+
+def test_a_known_support_plane_is_used_as_given():
+    from binpick.perception.depth_segments import Plane
+
+    depth, intr = _scene(1, ((0.0, 0.0, 0.10, 0.08, 0.04),))
+    floor = Plane(np.array([0.0, 0.0, -1.0]), -1.0)
+    _, segs, plane, _ = segment_depth(depth, intr, support=floor)
+    assert plane is floor and len(segs) == 1 and segs[0].height_m == pytest.approx(0.04, abs=0.003)
+
+
+def test_no_site_scores_at_or_below_the_minimum():
+    depth, intr = _scene(1, ((0.0, 0.0, 0.10, 0.08, 0.04),), holes=True)
+    labels, segs, _, xyz = segment_depth(depth, intr)
+    scores = [s.score for s in suction_sites(xyz, labels, segs[0].label, intr, SealConfig(sites_per_segment=9))]
+    assert len(scores) >= 2 and scores[-1] < scores[0]
+    kept = suction_sites(xyz, labels, segs[0].label, intr, SealConfig(sites_per_segment=9, min_score=scores[-1]))
+    assert [s.score for s in kept] == [s for s in scores if s > scores[-1]]
+    with pytest.raises(Exception, match="min_score"):
+        SealConfig(min_score=1.0)

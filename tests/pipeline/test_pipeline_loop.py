@@ -262,3 +262,39 @@ def test_candidates_all_held_back_by_the_avoid_list_leave_nothing_to_try(cell):
     # cycle 1 fails at 0.40; cycle 2 sees only 0.40, held back: nothing to try, and no "empty" verdict from it
     assert pick.tried == [0.40] and run.cycles == 2
     assert run.stop_reason == "nothing_pickable" and "failed recently" in run.stop_detail
+
+
+@dataclass
+class ScriptedRecover:
+    """Says it moved something ``n`` times, then finds nothing to do."""
+
+    n: int
+    name: str = "scripted_recover"
+    calls: int = 0
+
+    def recover(self, frames, ctx):
+        self.calls += 1
+        return f"press {self.calls}" if self.calls <= self.n else None
+
+
+def _run_recovering(cell, sense, recover, **loop):
+    pipe = Pipeline("test", sense, ScriptedPick(good={0.4}), (), Empty(False), LoopConfig(**loop), recover)
+    return run_pipeline(cell, pipe)
+
+
+def test_a_recovery_runs_when_nothing_could_be_picked_and_the_next_look_is_a_new_one(cell):
+    recover = ScriptedRecover(2)
+    run = _run_recovering(cell, ScriptedSense([[], [_c(0.4)], []]), recover, max_blind_cycles=2, max_idle_cycles=9)
+    # cycle 1: nothing → press 1; cycle 2: picked; cycles 3, 4: nothing → press 2, then nothing to do;
+    # cycle 5: nothing again → the blind limit (2 cycles with nothing to try and nothing moved)
+    assert run.picked == 1 and run.recoveries == 2 and recover.calls == 4
+    assert run.stop_reason == "nothing_pickable" and run.summary()["recoveries"] == 2
+
+
+def test_recoveries_are_bounded_per_run(cell):
+    recover = ScriptedRecover(99)
+    run = _run_recovering(cell, ScriptedSense([[]]), recover, max_recoveries=3, max_blind_cycles=2,
+                          max_idle_cycles=99)
+    assert run.recoveries == 3 and recover.calls == 3 and run.stop_reason == "nothing_pickable"
+    with pytest.raises(ConfigError, match="max_recoveries"):
+        LoopConfig(max_recoveries=-1)

@@ -219,3 +219,50 @@ def _run_staged_bench(json_out: Path, recipe: str, config_class: str, quick: boo
     md, report = tables.write_bench_report(result, json_out.parent)
     results.print(tables.markdown_tables(result))
     results.print(f"{result['seconds']:.0f} s → {json_out}, {md}, {report}")
+
+
+@bench_app.command("compare")
+@friendly_errors(bench="--set")
+def compare(
+    json_out: Annotated[Path, typer.Option("--json", help="Where to write the results (markdown and HTML beside).")],
+    quick: Annotated[bool, typer.Option("--quick", help="The same groups with fewer bins.")] = False,
+    part: Annotated[list[str] | None, typer.Option(
+        "--part", help="Add a part to group c: a built-in name or an STL/OBJ path; repeat for more.")] = None,
+    recipe: Annotated[list[str] | None, typer.Option(
+        "--recipe", help="Compare only these recipes (repeat); default every recipe.")] = None,
+    recipe_set: Annotated[list[str] | None, typer.Option(
+        "--recipe-set", help="Override one recipe's setting, e.g. --recipe-set binpick:seal.min_score=0.6.")] = None,
+    overrides: Annotated[list[str] | None, typer.Option(
+        "--set", help="Override a bench config field, e.g. --set n_parts=10 or --set bins_per_part=2.")] = None,
+    cell_file: CellFileOpt = None,
+) -> None:
+    """Every recipe on the same bins (built-in suction parts alone and mixed, random mesh parts, jaw parts),
+    under strong, weak and mixed light with contamination: success, clearance, picks per cell hour,
+    onboarding time, manual labels, perception ms, cycles per pick, failure reasons."""
+    ensure_offscreen_gl()
+    import dataclasses
+    import json
+
+    from binpick.atomic_io import write_json_atomic
+    from binpick.bench.compare import CompareConfig, run_compare
+    from binpick.bench.compare_tables import markdown_tables, write_bench_report
+    from binpick.config_override import apply_overrides
+
+    cfg = CompareConfig.quick() if quick else CompareConfig()
+    cfg = dataclasses.replace(cfg, parts=tuple(part or ()), recipes=tuple(recipe or ()),
+                              recipe_overrides=tuple(recipe_set or ()))
+    cfg = apply_overrides(cfg, _with_cell_file(overrides, cell_file))
+    partial = json_out.with_name(json_out.stem + ".partial.json")
+    resume = None
+    if partial.exists():
+        try:
+            resume = json.loads(partial.read_text())
+        except (OSError, ValueError) as e:
+            console.print(f"[yellow]{partial} is unreadable ({e}); starting afresh")
+    result = run_compare(cfg, json_out.parent, lambda m: console.print(f"[cyan]{m}"),
+                         on_cell=lambda r: write_json_atomic(partial, r), resume=resume)
+    write_json_atomic(json_out, result)
+    partial.unlink(missing_ok=True)
+    md, page = write_bench_report(result, json_out.parent, json_out.stem)
+    results.print(markdown_tables(result))
+    results.print(f"{result['seconds']:.0f} s → {json_out}, {md}, {page}")

@@ -16,8 +16,9 @@ from binpick.cli.common import (PART_OPTION, ContaminationOpt, LightOpt, PartOpt
 @friendly_errors(cell="--cell", recipe="--set", options=PART_OPTION)
 def run(
     json_out: Annotated[Path, typer.Option("--json", help="Where to write the run's JSON report.")],
-    recipe: Annotated[str, typer.Option("--recipe", help="Recipe: two-level, unet-watershed, pose-hierarchy, "
-                                                         "selfsup-grasp, watershed-stereo.")] = "two-level",
+    recipe: Annotated[str, typer.Option("--recipe", help="Recipe: binpick (no training), two-level, "
+                                                         "unet-watershed, pose-hierarchy, selfsup-grasp, "
+                                                         "watershed-stereo.")] = "binpick",
     parts: PartsOpt = 12,
     part: PartOpt = None,
     light: LightOpt = "strong",

@@ -32,6 +32,7 @@ class SuctionPickConfig:
     release_wait_s: float = 0.3
     place_xy_m: tuple[float, float] = (0.05, 0.50)
     place_z_m: float = 0.25
+    direct_approach: bool = False  # from where the tool is straight to the stand-off when that path is allowed
 
 
 @dataclass(frozen=True)
@@ -111,7 +112,8 @@ def execute_suction_pick(cell: Cell, plan: PickPlan, cfg: SuctionPickConfig) -> 
 
     try:
         lift_to_transit(cell, cfg)
-        cell.move_tool(plan.T_above, cfg.transit_speed_m_s)
+        if not (cfg.direct_approach and _direct_path_ok(cell, plan.T_pre)):
+            cell.move_tool(plan.T_above, cfg.transit_speed_m_s)
         cell.move_tool(plan.T_pre, cfg.transit_speed_m_s)
         # Vacuum on before contact and stop the descent at the seal, as industrial
         # pickers do: pressing on past it tips parts that rest on a neighbour.
@@ -140,6 +142,21 @@ def execute_suction_pick(cell: Cell, plan: PickPlan, cfg: SuctionPickConfig) -> 
         cell.set_suction(False)
         _recover(cell, cfg)
         return done(False, f"motion_failed: {e}")
+
+
+def _direct_path_ok(cell: Cell, T_goal: np.ndarray, samples: int = 6) -> bool:
+    """Whether the straight move from the tool's pose to ``T_goal`` stays in the workspace and within the
+    arm's reach (IK at ``samples`` poses along it, the goal's orientation): near the arm's base a straight
+    line can pass where no joint solution exists."""
+    here = cell.tool_pose()[:3, 3]
+    if cell.workspace.violation(segment_points(here, T_goal[:3, 3])) is not None:
+        return False
+    for f in np.linspace(0.0, 1.0, samples + 2)[1:-1]:
+        T = T_goal.copy()
+        T[:3, 3] = here + f * (T_goal[:3, 3] - here)
+        if cell.reachable_tool_pose(T, yaw_search=False) is None:
+            return False
+    return True
 
 
 def _past(T_grasp: np.ndarray, overtravel_m: float) -> np.ndarray:

@@ -24,7 +24,8 @@ from binpick.geometry.transforms import _as_shape, _check_T
 
 __all__ = [
     "CameraIntrinsics", "distort_normalized", "undistort_normalized", "project_points",
-    "pixels_to_rays", "backproject", "undistort_pixels", "intersect_ray_plane", "pixel_to_plane",
+    "pixels_to_rays", "backproject", "undistort_pixels", "intersect_ray_plane", "pixel_to_plane", "crop_intrinsics",
+    "strided_intrinsics",
 ]
 
 Dist5 = tuple[float, float, float, float, float]
@@ -323,3 +324,27 @@ def pixel_to_plane(
     T = _check_T(T_world_camera, "T_world_camera")
     ray_c = pixels_to_rays(uv[None, :], intr)[0]
     return intersect_ray_plane(T[:3, 3], T[:3, :3] @ ray_c, plane_point_world, plane_normal_world)
+
+
+def crop_intrinsics(intr: CameraIntrinsics, box_px: tuple[int, int, int, int]) -> CameraIntrinsics:
+    """The intrinsics of the window ``box_px`` = ``(row0, row1, col0, col1)`` (half-open) of ``intr``'s
+    image: the same focal lengths and distortion, the principal point moved by the window's origin
+    (pixels), so every window pixel keeps its ray."""
+    r0, r1, c0, c1 = (int(v) for v in box_px)
+    if not (0 <= r0 < r1 <= intr.height and 0 <= c0 < c1 <= intr.width):
+        raise ValueError(f"window rows {r0}..{r1}, columns {c0}..{c1} is not inside the "
+                          f"{intr.width}×{intr.height} image")
+    return dataclasses.replace(intr, width=c1 - c0, height=r1 - r0, cx=intr.cx - c0, cy=intr.cy - r0)
+
+
+def strided_intrinsics(intr: CameraIntrinsics, stride_px: int) -> CameraIntrinsics:
+    """The intrinsics of ``image[::stride_px, ::stride_px]``: its pixel ``(u, v)`` is the full image's
+    ``(stride·u, stride·v)``, so the focal lengths and the principal point divide by the stride and
+    every kept pixel keeps its ray (pixels)."""
+    s = int(stride_px)
+    if s < 1:
+        raise ValueError(f"stride_px must be a positive integer, got {stride_px!r}")
+    if s == 1:
+        return intr
+    return dataclasses.replace(intr, width=-(-intr.width // s), height=-(-intr.height // s), fx=intr.fx / s,
+                               fy=intr.fy / s, cx=intr.cx / s, cy=intr.cy / s)

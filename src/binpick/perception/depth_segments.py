@@ -37,6 +37,9 @@ class DepthSegmentConfig:
         crease_deg: neighbouring normals further apart than this are on two faces.
         min_area_m2: a smaller segment is noise (the area is measured on the surface: pixels × footprint).
         support_tolerance_m: a segment whose pixels lie this close to the support plane is the support.
+        empty_tolerance_m: with an empty-bin reference, a pixel whose smoothed depth lies this close to the
+            reference's is the support, and where the reference knows the floor it alone decides; None: the
+            support tolerance against the raw depth, and the plane as well.
         max_tilt_deg: a segment whose normal is further than this from the support's normal is a wall or
             a part's side: not a suction face.
         ransac_iterations, ransac_seed: the support plane's fit.
@@ -52,6 +55,7 @@ class DepthSegmentConfig:
     crease_deg: float = 30.0
     min_area_m2: float = 2.0e-4
     support_tolerance_m: float = 0.006
+    empty_tolerance_m: float | None = None
     max_tilt_deg: float = 65.0
     ransac_iterations: int = 200
     ransac_seed: int = 0
@@ -60,6 +64,7 @@ class DepthSegmentConfig:
     def __post_init__(self) -> None:
         if not (self.edge_jump_rel > 0 and self.edge_jump_min_m > 0 and 0 < self.crease_deg < 90
                 and self.min_area_m2 > 0 and self.support_tolerance_m > 0 and 0 < self.max_tilt_deg <= 90
+                and (self.empty_tolerance_m is None or self.empty_tolerance_m > 0)
                 and self.normal_step_px >= 1 and self.ransac_iterations >= 1 and self.speckle_hole_px >= 0):
             raise ConfigError(f"depth segments: thresholds must be positive (crease_deg and max_tilt_deg in "
                               f"0..90, normal_step_px >= 1); got {self}")
@@ -89,6 +94,7 @@ class DepthSegment:
         normal_camera: ``(3,)`` mean unit normal, towards the camera.
         height_m: its highest point's height above the support plane (95th percentile).
         tilt_rad: angle between its normal and the support's.
+        box_px: ``(row0, row1, col0, col1)``, the half-open pixel box that holds the mask.
     """
 
     label: int
@@ -98,6 +104,7 @@ class DepthSegment:
     normal_camera: np.ndarray
     height_m: float
     tilt_rad: float
+    box_px: tuple[int, int, int, int] = (0, 0, 0, 0)
 
 
 def fit_support_plane(xyz: np.ndarray, valid: np.ndarray, cfg: DepthSegmentConfig) -> Plane | None:
@@ -200,6 +207,7 @@ def _grow(labels: np.ndarray, z: np.ndarray, open_: np.ndarray, cfg: DepthSegmen
 
 def segment_depth(depth_m: np.ndarray, intr: CameraIntrinsics, cfg: DepthSegmentConfig = DepthSegmentConfig(),
                   region: np.ndarray | None = None, empty_m: np.ndarray | None = None,
+                  support: Plane | None = None, edges: np.ndarray | None = None,
                   ) -> tuple[np.ndarray, list[DepthSegment], Plane | None, np.ndarray]:
     """Cut a depth image into surfaces.
 
@@ -210,6 +218,9 @@ def segment_depth(depth_m: np.ndarray, intr: CameraIntrinsics, cfg: DepthSegment
         region: ``(H, W)`` bool, where to look (e.g. the bin's inside); None: everywhere.
         empty_m: ``(H, W)`` depth of the empty bin from the same camera pose, if there is one: a pixel
             this close to it is the support (else the support is the dominant plane); its holes are ignored.
+        support: the support plane when it is known (e.g. fitted once to ``empty_m``); None: fitted here.
+        edges: ``(H, W)`` bool, more boundaries to cut at (e.g. the colour image's edges: two parts side by
+            side at one height show no depth step); None: depth and normals alone.
 
     Returns:
         ``(labels (H, W) int32, segments, support plane or None, xyz (H, W, 3) smoothed points)``; label 0
@@ -225,20 +236,29 @@ def segment_depth(depth_m: np.ndarray, intr: CameraIntrinsics, cfg: DepthSegment
     xyz = xyz_image(_edge_aware_depth(filled, valid, cfg), intr)
     normals = normal_image(xyz, cfg.normal_step_px)
     look = valid if region is None else valid & np.asarray(region, bool)
-    plane = fit_support_plane(raw, look, cfg)
+    plane = support if support is not None else fit_support_plane(raw, look, cfg)
     open_ = look.copy()
     tol = np.maximum(cfg.support_tolerance_m, cfg.edge_jump_rel * np.nan_to_num(raw[..., 2]))  # noise grows with z
-    if plane is not None:
-        open_ &= ~(np.abs(plane.distance_m(np.nan_to_num(raw))) < tol)
+    known = np.zeros_like(look)
+    etol = tol
     if empty_m is not None:
         empty = np.asarray(empty_m, np.float64)
         if empty.shape != depth.shape:
             raise ImageError(f"the empty-bin depth is {empty.shape} but the depth image {depth.shape}: take both "
                              "with the same camera at the same resolution")
         known = np.isfinite(empty) & (empty > 0)
-        open_ &= ~(known & (np.abs(np.nan_to_num(depth) - np.where(known, empty, 0.0)) < tol))
+        if cfg.empty_tolerance_m is None:
+            open_ &= ~(known & (np.abs(np.nan_to_num(depth) - np.where(known, empty, 0.0)) < tol))
+        else:  # the smoothed depth against the reference: thin parts stand out of the sensor's noise
+            etol = np.full_like(tol, cfg.empty_tolerance_m)
+            open_ &= ~(known & (np.abs(np.nan_to_num(xyz[..., 2]) - np.where(known, empty, 0.0)) < etol))
+    if plane is not None:  # where the reference knows the floor, it decides (and its tolerance)
+        near = np.abs(plane.distance_m(np.nan_to_num(raw))) < tol
+        open_ &= ~(near & ~known) if cfg.empty_tolerance_m is not None else ~near
     seeds = open_ & ~_edges(xyz, normals, valid, cfg)
-    n_labels, labels = cv2.connectedComponents(seeds.astype(np.uint8), connectivity=4)
+    if edges is not None:
+        seeds &= ~np.asarray(edges, bool)
+    n_labels, labels, stats, _ = cv2.connectedComponentsWithStats(seeds.astype(np.uint8), connectivity=4)
     labels = _grow(labels.astype(np.int32), raw[..., 2], open_ & measured, cfg, 2 * cfg.normal_step_px + 1)
     labels[~measured] = 0  # filled speckle joins its surface but is no part of it
     up = plane.normal if plane is not None else np.array([0.0, 0.0, -1.0])
@@ -246,31 +266,36 @@ def segment_depth(depth_m: np.ndarray, intr: CameraIntrinsics, cfg: DepthSegment
     segments: list[DepthSegment] = []
     cos_max = math.cos(math.radians(cfg.max_tilt_deg))
     areas = np.bincount(labels.ravel(), weights=footprint.ravel(), minlength=n_labels)
-    for lab in range(1, n_labels):
-        if areas[lab] < cfg.min_area_m2:
-            labels[labels == lab] = 0
-            continue
-        m = labels == lab
-        nrm = np.nanmean(normals[m & seeds], axis=0)
+    small = areas < cfg.min_area_m2
+    small[0] = True
+    labels[small[labels]] = 0  # specks, in one pass
+    grow = 2 * cfg.normal_step_px + 1
+    h, w = labels.shape
+    for lab in np.flatnonzero(~small):
+        x, y, bw, bh = (int(v) for v in stats[lab, :4])
+        box = (max(y - grow, 0), min(y + bh + grow, h), max(x - grow, 0), min(x + bw + grow, w))
+        win = (slice(box[0], box[1]), slice(box[2], box[3]))
+        m_win = labels[win] == lab
+        nrm = np.nanmean(normals[win][m_win & seeds[win]], axis=0)
         nn = float(np.linalg.norm(nrm))
-        pts = xyz[m].astype(np.float64)
-        if nn < 1e-6 or not np.all(np.isfinite(pts.mean(axis=0))):
-            labels[m] = 0
-            continue
-        nrm = nrm / nn
-        cos_t = float(np.clip(nrm @ up, -1.0, 1.0))
-        if cos_t < cos_max:
-            labels[m] = 0
-            continue
-        if plane is not None:
+        pts = xyz[win][m_win].astype(np.float64)
+        drop = nn < 1e-6 or not np.all(np.isfinite(pts.mean(axis=0)))
+        cos_t = float(np.clip(float(nrm @ up) / max(nn, 1e-12), -1.0, 1.0))
+        drop = drop or cos_t < cos_max
+        height = 0.0
+        if not drop and plane is not None:
             heights = plane.distance_m(pts)
-            if np.median(heights) < 1.5 * float(np.median(tol[m])):  # a piece of the support left by noise
-                labels[m] = 0
-                continue
+            drop = bool(np.median(heights) < 1.5 * float(np.median(etol[win][m_win])))  # support left by noise
             height = float(np.percentile(heights, 95))
-        else:
+        elif not drop:
             height = float(-pts[:, 2].min())
-        segments.append(DepthSegment(lab, m, float(areas[lab]), pts.mean(axis=0), nrm, height, math.acos(cos_t)))
+        if drop:
+            labels[win][m_win] = 0
+            continue
+        mask = np.zeros((h, w), bool)
+        mask[win] = m_win
+        segments.append(DepthSegment(int(lab), mask, float(areas[lab]), pts.mean(axis=0), nrm / nn, height,
+                                     math.acos(cos_t), box))
     return labels, segments, plane, xyz
 
 
@@ -281,6 +306,10 @@ def _box(mask: np.ndarray, pad: int) -> tuple[int, int, int, int]:
     return max(r0 - pad, 0), r1 + pad, max(c0 - pad, 0), c1 + pad
 
 
+def _padded(box: tuple[int, int, int, int], pad: int) -> tuple[int, int, int, int]:
+    return max(box[0] - pad, 0), box[1] + pad, max(box[2] - pad, 0), box[3] + pad
+
+
 def covered_by(labels: np.ndarray, segments: list[DepthSegment], xyz: np.ndarray, band_px: int = 3,
                min_step_m: float = 0.004) -> dict[int, list[int]]:
     """Which segments lie on which: label → labels of the segments that are nearer the camera than it
@@ -288,7 +317,7 @@ def covered_by(labels: np.ndarray, segments: list[DepthSegment], xyz: np.ndarray
     A part another part lies on is covered."""
     out: dict[int, list[int]] = {s.label: [] for s in segments}
     pad = 2 * band_px + 2
-    boxes = {s.label: _box(s.mask, pad) for s in segments}
+    boxes = {s.label: _padded(s.box_px, pad) if s.box_px[1] > s.box_px[0] else _box(s.mask, pad) for s in segments}
     k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * band_px + 1, 2 * band_px + 1))
     z = xyz[..., 2]
     for i, a in enumerate(segments):

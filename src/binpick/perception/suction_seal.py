@@ -35,6 +35,7 @@ class SealConfig:
         clearance_height_m: an obstacle rises this far above the lip's plane.
         stride_frac: sample pixels this share of the ring's radius apart.
         sites_per_segment: the best sites kept per segment, at least two cup radii apart.
+        min_score: a site scoring this or less is no site.
     """
 
     cup_radius_m: float = 0.015
@@ -45,13 +46,15 @@ class SealConfig:
     clearance_height_m: float = 0.008
     stride_frac: float = 0.5
     sites_per_segment: int = 2
+    min_score: float = 0.05
 
     def __post_init__(self) -> None:
         if not (self.cup_radius_m > 0 and self.ring_points >= 8 and 0 < self.min_ring_share <= 1
                 and self.max_ring_rms_m > 0 and self.clearance_m >= self.cup_radius_m
-                and self.clearance_height_m > 0 and self.stride_frac > 0 and self.sites_per_segment >= 1):
+                and self.clearance_height_m > 0 and self.stride_frac > 0 and self.sites_per_segment >= 1
+                and 0 <= self.min_score < 1):
             raise ConfigError(f"suction seal: sizes must be positive, ring_points >= 8, clearance_m >= "
-                              f"cup_radius_m, 0 < min_ring_share <= 1; got {self}")
+                              f"cup_radius_m, 0 < min_ring_share <= 1, 0 <= min_score < 1; got {self}")
 
 
 @dataclass(frozen=True)
@@ -67,14 +70,14 @@ class SuctionSite:
     rms_m: float
 
 
-def _samples(mask: np.ndarray, stride_px: int) -> np.ndarray:
+def _samples(mask: np.ndarray, stride_px: int, origin_px: tuple[int, int] = (0, 0)) -> np.ndarray:
     import cv2
 
     inner = cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8), iterations=max(1, stride_px // 2))
     if not inner.any():
         inner = mask.astype(np.uint8)
     v, u = np.nonzero(inner)
-    keep = (u % stride_px == 0) & (v % stride_px == 0)
+    keep = ((u + origin_px[0]) % stride_px == 0) & ((v + origin_px[1]) % stride_px == 0)
     if not keep.any():
         keep = np.zeros(len(u), bool)
         keep[len(u) // 2] = True
@@ -82,7 +85,8 @@ def _samples(mask: np.ndarray, stride_px: int) -> np.ndarray:
 
 
 def suction_sites(xyz: np.ndarray, labels: np.ndarray, label: int, intr: CameraIntrinsics,
-                  cfg: SealConfig = SealConfig()) -> list[SuctionSite]:
+                  cfg: SealConfig = SealConfig(), box_px: tuple[int, int, int, int] | None = None,
+                  ) -> list[SuctionSite]:
     """The best sealing sites on segment ``label`` of ``labels`` (``(H, W)``), best first (at most
     ``cfg.sites_per_segment``); empty when none seals.
 
@@ -92,7 +96,27 @@ def suction_sites(xyz: np.ndarray, labels: np.ndarray, label: int, intr: CameraI
         label: the segment.
         intr: the depth image's intrinsics.
         cfg: the cup and the tests.
+        box_px: ``(row0, row1, col0, col1)`` holding the segment, if known: the work stays within it plus
+            the cup's reach (the same sites, faster).
     """
+    if box_px is not None:
+        r0, r1, c0, c1 = box_px
+        z = xyz[r0:r1, c0:c1, 2][labels[r0:r1, c0:c1] == label]
+        z = z[np.isfinite(z) & (z > 0)]
+        if not len(z):
+            return []
+        pad = int(math.ceil(max(cfg.clearance_m, cfg.cup_radius_m) * intr.fx / float(z.min()))) + 2
+        h, w = labels.shape
+        r0, r1, c0, c1 = max(r0 - pad, 0), min(r1 + pad, h), max(c0 - pad, 0), min(c1 + pad, w)
+        sites = _sites(xyz[r0:r1, c0:c1], labels[r0:r1, c0:c1], label, intr, cfg, (c0, r0))
+        return [SuctionSite((s.uv_px[0] + c0, s.uv_px[1] + r0), s.point_camera_m, s.normal_camera, s.score,
+                            s.ring_share, s.rms_m) for s in sites]
+    return _sites(xyz, labels, label, intr, cfg, (0, 0))
+
+
+def _sites(xyz: np.ndarray, labels: np.ndarray, label: int, intr: CameraIntrinsics, cfg: SealConfig,
+           origin_px: tuple[int, int]) -> list[SuctionSite]:
+    """:func:`suction_sites` on a window whose pixel (0, 0) is the image's ``origin_px`` (u, v)."""
     mask = labels == label
     if not mask.any():
         return []
@@ -101,7 +125,7 @@ def suction_sites(xyz: np.ndarray, labels: np.ndarray, label: int, intr: CameraI
     if not math.isfinite(z_med) or z_med <= 0:
         return []
     r_px = cfg.cup_radius_m * intr.fx / z_med
-    uv = _samples(mask, max(1, int(round(r_px * cfg.stride_frac))))
+    uv = _samples(mask, max(1, int(round(r_px * cfg.stride_frac))), origin_px)
     P = xyz[uv[:, 1], uv[:, 0]].astype(np.float64)
     ok = np.isfinite(P).all(axis=1)
     uv, P = uv[ok], P[ok]
@@ -130,7 +154,7 @@ def suction_sites(xyz: np.ndarray, labels: np.ndarray, label: int, intr: CameraI
     score = share * np.exp(-((rms / cfg.max_ring_rms_m) ** 2))
     sites: list[SuctionSite] = []
     for i in np.argsort(-score):  # best first; the clearance test only where it can change the answer
-        if score[i] <= 0.05 or len(sites) >= cfg.sites_per_segment:
+        if score[i] <= cfg.min_score or len(sites) >= cfg.sites_per_segment:
             break
         if any(np.linalg.norm(P[i] - s.point_camera_m) < 2 * cfg.cup_radius_m for s in sites):
             continue

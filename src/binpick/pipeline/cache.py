@@ -18,16 +18,40 @@ import json
 import os
 import shutil
 import time
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
 
 from binpick import __version__
 from binpick.atomic_io import write_json_atomic
 
-__all__ = ["cache_root", "digest", "part_identity", "cached_step", "step_dir", "check_step", "MANIFEST"]
+__all__ = ["cache_root", "digest", "part_identity", "cached_step", "step_dir", "check_step", "MANIFEST",
+           "recorded_steps"]
 
 MANIFEST = "manifest.json"
 Say = Callable[[str], None]
+_RECORDERS: list[list[dict]] = []
+_DEPTH = [0]  # how many builds are running (a step built inside another's build is nested)
+
+
+@contextmanager
+def recorded_steps() -> Iterator[list[dict]]:
+    """Within the block, every :func:`cached_step` call appends ``{scope, step, folder, cached, build_s,
+    nested}`` to the yielded list: ``build_s`` is the wall time its build took, now or when the cached copy
+    was built (None for a copy older than that record; a resumed build counts its last run only);
+    ``nested``: called from inside another step's build (its time is in that step's)."""
+    steps: list[dict] = []
+    _RECORDERS.append(steps)
+    try:
+        yield steps
+    finally:
+        _RECORDERS.remove(steps)
+
+
+def _record(scope: str, step: str, folder: Path, cached: bool, build_s: float | None) -> None:
+    for steps in _RECORDERS:
+        steps.append({"scope": scope, "step": step, "folder": str(folder), "cached": cached, "build_s": build_s,
+                      "nested": _DEPTH[0] > 0})
 
 
 def cache_root() -> Path:
@@ -94,16 +118,27 @@ def cached_step(scope: str, step: str, key_record: Mapping[str, object], build: 
     state = check_step(folder, verify)
     if state == "ok":
         say(f"{label}: found in the cache ({folder})")
+        if _RECORDERS:
+            built = json.loads((folder / MANIFEST).read_text()).get("build_s")
+            _record(scope, step, folder, True, None if built is None else float(built))
         return folder
     if state.startswith("corrupt"):
         say(f"{label}: the cached copy is {state}; rebuilding it")
         shutil.rmtree(folder, ignore_errors=True)
     folder.mkdir(parents=True, exist_ok=True)
-    build(folder)
+    t0 = time.perf_counter()
+    _DEPTH[0] += 1
+    try:
+        build(folder)
+    finally:
+        _DEPTH[0] -= 1
+    build_s = time.perf_counter() - t0
     files = {str(f.relative_to(folder)): _file_sha256(f) for f in sorted(folder.rglob("*"))
              if f.is_file() and f.name != MANIFEST and not (f.name.startswith(".") and f.name.endswith(".tmp"))}
     write_json_atomic(folder / MANIFEST, {"scope": scope, "step": step, "binpick": __version__,
-                                          "key": dict(key_record), "files": files, "finished": time.time()})
+                                          "key": dict(key_record), "files": files, "finished": time.time(),
+                                          "build_s": round(build_s, 3)})
+    _record(scope, step, folder, False, build_s)
     return folder
 
 

@@ -71,6 +71,8 @@ class Streaks:
             return dataclasses.replace(self, captures=self.captures + 1)
         if outcome == "picked":
             return Streaks()
+        if outcome == "recovered":  # something was moved: the next look is a new one
+            return Streaks(self.idle + 1, 0, 0, 0)
         return Streaks(self.idle + 1, self.blind + 1 if outcome in ("nothing", "held") else 0,
                        self.rejected + 1 if outcome == "rejected" else 0, 0)
 
@@ -142,6 +144,7 @@ class _Loop:
         self.records: list[AttemptRecord] = []
         self.clock = _Clock(cell)
         self.capture_failures = 0
+        self.recoveries = 0
         self.empty_why = "not checked"
 
     # ------------------------------------------------------------------ run
@@ -162,7 +165,8 @@ class _Loop:
                 break
         self._go_home()
         sim, wall = self.clock.total()
-        run = PipelineRun(tuple(self.records), stop, detail, cycle, self.capture_failures, sim, wall)
+        run = PipelineRun(tuple(self.records), stop, detail, cycle, self.capture_failures, sim, wall,
+                          self.recoveries)
         for o in self.observers:
             o.on_stop(run)
         return run
@@ -182,6 +186,7 @@ class _Loop:
         for o in self.observers:
             o.on_cycle(cycle)
         seen_any = held_any = tried_any = False
+        frames: tuple = ()
         for _look in range(self.cfg.looks_per_cycle):
             self.ctx.sensing(True)
             try:
@@ -194,6 +199,7 @@ class _Loop:
                 self.ctx.sensing(False)
             for o in self.observers:
                 o.on_perceived(perception)
+            frames = perception.frames
             produced = [0]  # candidates perception gave, those the avoid list holds back included
 
             def counted(candidates):
@@ -219,9 +225,26 @@ class _Loop:
                 return "empty"
             if not seen:
                 break
+        if self._recover(cycle, frames):
+            return "recovered"
         if tried_any:
             return "rejected"
         return "held" if held_any else "nothing"
+
+    def _recover(self, cycle: int, frames: tuple) -> bool:
+        """After a cycle that picked nothing, in a bin that is not empty: the pipeline's recovery, within
+        the run's budget. True when it did something."""
+        if self.p.recover is None or self.recoveries >= self.cfg.max_recoveries:
+            return False
+        try:
+            done = self.p.recover.recover(frames, self.ctx)
+        except CellError as e:
+            log.warning("cycle %d: recovery %s failed: %s", cycle, self.p.recover.name, e)
+            return False
+        if done:
+            self.recoveries += 1
+            self.say(f"cycle {cycle}: {self.p.recover.name}: {done}")
+        return bool(done)
 
     def _try(self, cycle: int, candidate: Candidate) -> AttemptRecord:
         """Refine, plan and pick one candidate (again after a failed pick, up to the tries limit)."""

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 from binpick.errors import ConfigError
 from binpick.pipeline.avoid import AvoidConfig
-from binpick.pipeline.stages import EmptyCheck, Execute, Refine, Sense
+from binpick.pipeline.stages import EmptyCheck, Execute, Recover, Refine, Sense
 
 __all__ = ["LoopConfig", "Pipeline"]
 
@@ -32,6 +32,7 @@ class LoopConfig:
             times (seed 001 retries a part three times).
         max_cycles: a hard bound on the run's length.
         avoid: how failed spots are remembered.
+        max_recoveries: at most this many recoveries (:class:`~binpick.pipeline.stages.Recover`) per run.
     """
 
     max_attempts: int = 200
@@ -44,8 +45,11 @@ class LoopConfig:
     tries_per_candidate: int = 1
     max_cycles: int = 2000
     avoid: AvoidConfig = field(default_factory=AvoidConfig)
+    max_recoveries: int = 8
 
     def __post_init__(self) -> None:
+        if self.max_recoveries < 0:
+            raise ConfigError(f"loop.max_recoveries must be >= 0, got {self.max_recoveries}")
         for name in ("max_attempts", "max_idle_cycles", "max_blind_cycles", "max_capture_failures",
                      "looks_per_cycle", "tries_per_candidate", "max_cycles"):
             if getattr(self, name) < 1:
@@ -68,6 +72,7 @@ class Pipeline:
         empty: decides whether the bin is empty when a cycle found nothing to pick (None: no reference;
             the loop then stops on its blind-cycle limit and says so).
         loop: the loop's limits.
+        recover: what to do when nothing could be picked and the bin is not empty (None: nothing).
     """
 
     name: str
@@ -76,6 +81,7 @@ class Pipeline:
     refine: tuple[Refine, ...] = ()
     empty: EmptyCheck | None = None
     loop: LoopConfig = field(default_factory=LoopConfig)
+    recover: Recover | None = None
 
     @property
     def stages(self) -> tuple[object, ...]:

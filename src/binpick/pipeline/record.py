@@ -84,6 +84,7 @@ class PipelineRun:
         cycles: cycles run.
         capture_failures: captures that raised.
         sim_s, wall_s: the whole run's cell and wall time.
+        recoveries: recoveries run (a press on a part nothing could be picked from).
     """
 
     records: tuple[AttemptRecord, ...]
@@ -93,6 +94,7 @@ class PipelineRun:
     capture_failures: int
     sim_s: float
     wall_s: float
+    recoveries: int = 0
 
     @property
     def attempts(self) -> int:
@@ -118,7 +120,8 @@ class PipelineRun:
         per = max(self.picked, 1)
         return {"attempts": self.attempts, "picked": self.picked, "success_rate": self.success_rate,
                 "stop_reason": self.stop_reason, "stop_detail": self.stop_detail, "cycles": self.cycles,
-                "capture_failures": self.capture_failures, "sim_s": self.sim_s, "wall_s": self.wall_s,
+                "capture_failures": self.capture_failures, "recoveries": self.recoveries,
+                "sim_s": self.sim_s, "wall_s": self.wall_s,
                 "sim_s_per_pick": self.sim_s / per, "wall_s_per_pick": self.wall_s / per,
                 "failure_reasons": self.failure_reasons(), "rejection_reasons": self.rejection_reasons()}
 

@@ -23,7 +23,7 @@ from binpick.control.suction_pick import PickOutcome
 from binpick.pipeline.avoid import AvoidList
 from binpick.pipeline.candidate import Candidate
 
-__all__ = ["StageContext", "Perception", "Rejection", "Look", "Perceive", "Sense", "Refine", "Execute",
+__all__ = ["StageContext", "Perception", "Rejection", "Look", "Perceive", "Sense", "Refine", "Execute", "Recover",
            "EmptyCheck", "Onboard", "PickOutcome"]
 
 Scalar = float | int | bool | str | None
@@ -160,6 +160,17 @@ class EmptyCheck(Protocol):
     ``(empty, one line saying what was compared)``. May move the arm out of a camera's view."""
 
     def is_empty(self, ctx: StageContext) -> tuple[bool, str]: ...
+
+
+@runtime_checkable
+class Recover(Protocol):
+    """What the loop does when a look found nothing it could pick but the bin is not empty (a part standing
+    on its edge, leaning on a wall): e.g. press the highest thing over. ``recover`` returns one line saying
+    what it did, or None when it found nothing to do. Bounded by :attr:`LoopConfig.max_recoveries`."""
+
+    name: str
+
+    def recover(self, frames: Sequence[Frame], ctx: StageContext) -> str | None: ...
 
 
 @runtime_checkable

@@ -3,8 +3,11 @@
 As stages: overhead RGB-D capture (arm home) → :class:`~binpick.stages.depth_suction.DepthSuction`
 (class-agnostic depth segments, the empty bin's depth as the support, seal-scored sites; uncovered, then
 highest, then best sealed first) → :class:`~binpick.stages.suction.SuctionPick` (along the site's normal,
-into the tray; after a failed pick the arm leaves the camera's view). Onboarding is the cell's empty-bin
-reference only: nothing is learnt, so a new part is picked at once.
+into the tray; after a failed pick the arm leaves the camera's view). When nothing can be picked and the
+bin is not empty, :class:`~binpick.stages.depth_nudge.DepthNudge` presses the highest thing over (a part
+on its edge or leaning on a wall). Onboarding is the cell's empty-bin reference and one look with the arm
+at the tray (the next look is taken from there when it hides nothing): nothing is learnt, so a new part
+is picked at once.
 """
 
 from __future__ import annotations
@@ -15,8 +18,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from binpick.cell.interface import Cell
+from binpick.collect.clear_view import clear_of_view
 from binpick.collect.empty_reference import load_empty_reference
 from binpick.collect.workcell import Workcell
+from binpick.control.nudge import NudgeConfig
 from binpick.control.suction_pick import SuctionPickConfig
 from binpick.perception.depth_segments import DepthSegmentConfig
 from binpick.perception.empty_bin import EmptyBinConfig
@@ -24,6 +29,7 @@ from binpick.perception.suction_seal import SealConfig
 from binpick.pipeline.avoid import AvoidConfig
 from binpick.pipeline.pipeline import LoopConfig, Pipeline
 from binpick.recipes.empty_reference import empty_check, onboard_empty_reference
+from binpick.stages.depth_nudge import DepthNudge
 from binpick.stages.depth_suction import DepthSuction
 from binpick.stages.looks import CameraLook, LookThenPerceive
 from binpick.stages.suction import SuctionPick
@@ -33,19 +39,38 @@ __all__ = ["BinpickConfig", "BinpickModels", "onboard", "depth_suction_stage", "
 
 @dataclass(frozen=True)
 class BinpickConfig:
-    segments: DepthSegmentConfig = field(default_factory=DepthSegmentConfig)
-    seal: SealConfig = field(default_factory=SealConfig)  # cup_radius_m follows the cell's tool
-    pick: SuctionPickConfig = field(default_factory=lambda: SuctionPickConfig(overtravel_m=0.01))
+    # Against the empty bin's smoothed depth a 4 mm plate stands out (the sensor's noise is ~1.5 mm per pixel).
+    segments: DepthSegmentConfig = field(default_factory=lambda: DepthSegmentConfig(empty_tolerance_m=0.0022))
+    # cup_radius_m follows the cell's tool; below a seal score of 0.5 picks failed 18 times in 19, and sites
+    # tilted more than 35° failed half the time (bench compare): such parts are pressed flat instead
+    seal: SealConfig = field(default_factory=lambda: SealConfig(min_score=0.7))
+    max_tilt_deg: float = 35.0
+    # also cut surfaces at the colour image's edges: mixtures picked 55/58 against 52/60, but stacked brackets
+    # under strong light 4/20 against 17/20 (bench compare), so off until that is understood
+    colour_edges: bool = False
+    # Faster than the seeds' shared defaults, within the arm's limits: a short stand-off (the depth gives the
+    # surface to a few millimetres), a quicker guarded descent (the descent stops at the seal), a short release,
+    # the place at the transit height (no lift before the next pick) and a straight move from the tray to the
+    # stand-off where the workspace allows it.
+    pick: SuctionPickConfig = field(default_factory=lambda: SuctionPickConfig(
+        overtravel_m=0.01, approach_m=0.06, descend_speed_m_s=0.15, lift_speed_m_s=0.5, transit_speed_m_s=1.0,
+        release_wait_s=0.15, place_z_m=0.26, direct_approach=True))
     loop: LoopConfig = field(default_factory=lambda: LoopConfig(
         max_attempts=200, max_idle_cycles=3, avoid=AvoidConfig(radius_m=0.02, cycles=4, policy="last", max_spots=4)))
     empty: EmptyBinConfig = field(default_factory=EmptyBinConfig)
+    depth_stride_px: int = 2  # perception on every 2nd pixel each way: ~2 mm apart at 1 m, a quarter of the work
+    nudge: bool = True  # when nothing can be picked and the bin is not empty, press the highest thing over
+    nudge_press: NudgeConfig = field(default_factory=NudgeConfig)
+    look_from_tray: bool = True  # capture at the tray after a place, where onboarding measured the arm out of view
 
 
 @dataclass(frozen=True)
 class BinpickModels:
-    """What onboarding made: the empty-bin reference folder (None for a cell without a fixed depth camera)."""
+    """What onboarding made: the empty-bin reference folder (None for a cell without a fixed depth camera),
+    and whether the arm at the tray hides nothing of the bin from the overhead camera (measured)."""
 
     empty_reference: Path | None
+    tray_out_of_view: bool = False
 
     @property
     def root(self) -> Path | None:
@@ -54,8 +79,17 @@ class BinpickModels:
 
 def onboard(work: Workcell, cfg: BinpickConfig, parts: tuple[str, ...],
             say: Callable[[str], None] = lambda _m: None) -> BinpickModels:
-    """Zero training: only the empty bin's reference depth (cached per cell)."""
-    return BinpickModels(onboard_empty_reference(work, say))
+    """Zero training: only the empty bin's reference depth (cached per cell), and a look with the arm at
+    the tray (a few seconds, not cached: the arm's view can change with the tool)."""
+    reference = onboard_empty_reference(work, say)
+    clear = False
+    if cfg.look_from_tray and reference is not None and "overhead" in work.cell.camera_names:
+        view = clear_of_view(work.cell, "overhead", (*cfg.pick.place_xy_m, cfg.pick.place_z_m))
+        clear = view.clear
+        say(f"arm at the tray: {'out of' if clear else 'in'} the overhead camera's view of the bin "
+            f"({100 * view.pose_share:.1f} % of its pixels changed, {100 * view.noise_share:.1f} % between two "
+            "looks from home)")
+    return BinpickModels(reference, clear)
 
 
 def depth_suction_stage(cell: Cell | None, models: BinpickModels | None, cfg: BinpickConfig) -> DepthSuction:
@@ -67,10 +101,18 @@ def depth_suction_stage(cell: Cell | None, models: BinpickModels | None, cfg: Bi
     empty = None
     if models is not None and models.empty_reference is not None:
         empty = {cam: ref.depth_m for cam, ref in load_empty_reference(models.empty_reference).items()}
-    return DepthSuction(cfg.segments, seal, None if cell is None else cell.describe().bin, empty)
+    return DepthSuction(cfg.segments, seal, None if cell is None else cell.describe().bin, empty,
+                        stride_px=cfg.depth_stride_px, max_tilt_deg=cfg.max_tilt_deg, colour_edges=cfg.colour_edges)
 
 
 def build_pipeline(cell: Cell, models: BinpickModels, cfg: BinpickConfig) -> Pipeline:
-    sense = LookThenPerceive(CameraLook(("overhead",), home=True), depth_suction_stage(cell, models, cfg))
+    clear = ((*cfg.pick.place_xy_m, cfg.pick.place_z_m),) if models.tray_out_of_view else ()
+    sense = LookThenPerceive(CameraLook(("overhead",), home=True, clear_positions_m=clear),
+                             depth_suction_stage(cell, models, cfg))
     pick = SuctionPick(cfg.pick, after_failure="home")
-    return Pipeline("binpick", sense, pick, (), empty_check(cell, models.empty_reference, cfg.empty), cfg.loop)
+    recover = None
+    if cfg.nudge and models.empty_reference is not None:
+        refs = load_empty_reference(models.empty_reference)
+        recover = DepthNudge({cam: ref.depth_m for cam, ref in refs.items()}, cell.describe().bin, cfg.nudge_press)
+    return Pipeline("binpick", sense, pick, (), empty_check(cell, models.empty_reference, cfg.empty), cfg.loop,
+                    recover)

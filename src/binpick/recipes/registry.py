@@ -42,6 +42,8 @@ class RecipeEntry:
         needs: the cell it needs.
         files: ``(model folder or None, config) → Perceive`` for perception on image files
             (``binpick detect``); None: the recipe's perception drives the robot and cannot run on files.
+        manual_labels: ``config → count`` of the labelled images a real cell would need labelled by hand
+            (the cell labels them from its own truth; synthesis and the robot's own attempts need none).
     """
 
     name: str
@@ -53,6 +55,7 @@ class RecipeEntry:
     default_parts: tuple[str, ...] = ("cuboid",)
     needs: CellNeeds = CellNeeds()
     files: Callable[[Path | None, Any], Perceive] | None = None
+    manual_labels: Callable[[Any], int] = lambda _cfg: 0
 
     def config(self, overrides: list[str] | None = None) -> Any:
         """The recipe's configuration with ``key=value`` overrides applied."""
@@ -72,7 +75,8 @@ def _unet_watershed() -> dict:
     from binpick.recipes.unet_watershed import UNetWatershedConfig, build_pipeline, file_perception
 
     return {"config_type": UNetWatershedConfig, "build": build_pipeline, "files": file_perception,
-            "onboard": lambda w, c, parts, say: onboard_unet(w, c.onboarding, parts, say)}
+            "onboard": lambda w, c, parts, say: onboard_unet(w, c.onboarding, parts, say),
+            "manual_labels": lambda c: c.onboarding.capture.n_images}  # seed 002 labels its images online
 
 
 def _pose_hierarchy() -> dict:
@@ -80,7 +84,9 @@ def _pose_hierarchy() -> dict:
     from binpick.recipes.pose_hierarchy_models import onboard_pose_hierarchy
 
     return {"config_type": PoseHierarchyRecipeConfig, "build": build_pipeline,
-            "onboard": lambda w, c, parts, say: onboard_pose_hierarchy(w, c.onboarding, parts, say)}
+            "onboard": lambda w, c, parts, say: onboard_pose_hierarchy(w, c.onboarding, parts, say),
+            # the HOG detector's boxed training scenes (the thesis: 53 positive windows by hand)
+            "manual_labels": lambda c: c.onboarding.detector_capture.n_scenes - c.onboarding.detector_test_scenes}
 
 
 def _selfsup_grasp() -> dict:
@@ -88,7 +94,8 @@ def _selfsup_grasp() -> dict:
     from binpick.recipes.selfsup_models import onboard_selfsup
 
     return {"config_type": SelfSupGraspConfig, "build": build_pipeline,
-            "onboard": lambda w, c, parts, say: onboard_selfsup(w, c.onboarding, parts, say)}
+            "onboard": lambda w, c, parts, say: onboard_selfsup(w, c.onboarding, parts, say),
+            "manual_labels": lambda c: c.onboarding.bins.n_images}  # the segmenter's masks; grasps are the robot's
 
 
 def _watershed_stereo() -> dict:
@@ -98,7 +105,8 @@ def _watershed_stereo() -> dict:
         onboard,
     )
 
-    return {"config_type": WatershedStereoConfig, "build": build_pipeline, "onboard": onboard}
+    return {"config_type": WatershedStereoConfig, "build": build_pipeline, "onboard": onboard,
+            "manual_labels": lambda c: c.watershed.onboarding.capture.n_images}
 
 
 def _binpick() -> dict:

@@ -17,7 +17,7 @@ import numpy as np
 
 from binpick.atomic_io import write_bytes_atomic, write_png_atomic
 
-__all__ = ["write_report", "svg_curves"]
+__all__ = ["write_report", "write_pick_report", "svg_curves"]
 
 
 def svg_curves(series: dict[str, Sequence[float]], title: str, width: int = 420, height: int = 180) -> str:
@@ -84,8 +84,8 @@ def _synth_samples(data: Path, level: int, assets: Path, n: int = 3) -> list[str
 
 
 def _pick_table(records: list[dict]) -> str:
-    cols = ["attempt", "part_name", "reason", "iterations", "looks", "first_level_error_mm", "tilt_deg",
-            "sim_s", "wall_s"]
+    cols = [c for c in ("attempt", "part_name", "reason", "iterations", "looks", "first_level_error_mm", "tilt_deg",
+                        "score", "sim_s", "wall_s") if any(r.get(c) is not None for r in records)]
     head = "".join(f"<th>{c}</th>" for c in cols)
     rows = []
     for r in records:
@@ -128,6 +128,26 @@ def write_report(run_dir: Path, models, result: dict, overlays: dict[str, np.nda
 <h2>3. Training</h2>{_history_svg(models.locator, 'locator (CFN)')} {_history_svg(models.segmenter, 'segmenter (U-Net)')}
 <h2>4. Detection and segmentation</h2>{''.join(overlay_imgs)}
 <h2>5. Picks</h2>{_pick_table(result.get('records', []))}
+</body></html>"""
+    out = run_dir / "report.html"
+    write_bytes_atomic(out, doc.encode())
+    return out
+
+
+def write_pick_report(run_dir: Path, result: dict, overlays: dict[str, np.ndarray], timings: dict[str, float],
+                      title: str, summary: str) -> Path:
+    """``run_dir/report.html`` of a run that learnt nothing: its summary, step times, overlays and picks."""
+    run_dir = Path(run_dir)
+    assets = run_dir / "assets"
+    for name, rgb in overlays.items():
+        write_png_atomic(assets / f"overlay_{name}.png", rgb)
+    overlay_imgs = [_img(f"assets/overlay_{n}.png", n.replace("_", " "), 480) for n in overlays]
+    steps = "".join(f"<li>{html.escape(k)}: {v:.0f} s</li>" for k, v in timings.items())
+    doc = f"""<!doctype html><html><head><meta charset="utf-8"><title>{html.escape(title)}</title></head>
+<body style="font-family:sans-serif;max-width:1100px;margin:auto">
+<h1>{html.escape(title)}</h1><p>{html.escape(summary)}</p><ul>{steps}</ul>
+<h2>1. What the overhead camera's depth gives (candidates in the order they are tried)</h2>{''.join(overlay_imgs)}
+<h2>2. Picks</h2>{_pick_table(result.get('records', []))}
 </body></html>"""
     out = run_dir / "report.html"
     write_bytes_atomic(out, doc.encode())

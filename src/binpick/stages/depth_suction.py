@@ -10,14 +10,16 @@ first (a part another part lies on is not first), then highest, then by seal sco
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from binpick.cell.description import BinRegion
 from binpick.cell.interface import Frame, depth_intrinsics
 from binpick.errors import ConfigError
-from binpick.perception.depth_segments import DepthSegmentConfig, covered_by, segment_depth
+from binpick.geometry.camera import crop_intrinsics, strided_intrinsics
+from binpick.geometry.depth import xyz_image
+from binpick.perception.depth_segments import DepthSegmentConfig, Plane, covered_by, fit_support_plane, segment_depth
 from binpick.perception.empty_bin import bin_mask
 from binpick.perception.suction_seal import SealConfig, suction_sites
 from binpick.pipeline.candidate import Candidate
@@ -36,6 +38,12 @@ class DepthSuction:
         segments, seal: the segmentation's and the seal's settings.
         bin: where to look (its inside, less the cup's radius), None: the whole image.
         empty_m: per camera, the empty bin's depth from the same pose (the support), if onboarded.
+        stride_px: work on every ``stride_px``-th pixel of each row and column (2: a quarter of the pixels,
+            about 2 mm apart at 1 m on the cell's overhead camera); every point is still a measured pixel.
+        max_tilt_deg: a site whose normal is further than this from straight up (base frame) is no site
+            (a steep face seals badly and its part slides off in the lift); 90: any.
+        colour_edges: also cut surfaces at the colour image's edges (Canny), where the colour image is
+            registered to the depth (same size): parts side by side at one height show no depth step.
     """
 
     segments: DepthSegmentConfig = DepthSegmentConfig()
@@ -43,31 +51,117 @@ class DepthSuction:
     bin: BinRegion | None = None
     empty_m: Mapping[str, np.ndarray] | None = None
     name: str = "depth_suction"
+    stride_px: int = 1
+    max_tilt_deg: float = 90.0
+    colour_edges: bool = False
+    _supports: dict = field(default_factory=dict, repr=False)  # per camera and pose: the empty bin's plane
+
+    def __post_init__(self) -> None:
+        if not 0 < self.max_tilt_deg <= 90:
+            raise ConfigError(f"depth_suction: max_tilt_deg must be in (0, 90], got {self.max_tilt_deg}")
+        if int(self.stride_px) != self.stride_px or self.stride_px < 1:
+            raise ConfigError(f"depth_suction: stride_px must be a whole number >= 1 (1: every pixel), got "
+                              f"{self.stride_px}")
+
+    def _support(self, camera: str, empty: np.ndarray | None, intr, region: np.ndarray | None,
+                 T_base_camera: np.ndarray) -> Plane | None:
+        """The empty bin's floor plane, fitted once per camera pose (None: no reference, fit per frame)."""
+        if empty is None:
+            return None
+        key = (camera, np.asarray(T_base_camera, float).round(6).tobytes(), intr)
+        if key not in self._supports:
+            xyz = xyz_image(np.asarray(empty, np.float64), intr)
+            look = np.isfinite(xyz).all(axis=2) & (True if region is None else region)
+            self._supports[key] = fit_support_plane(xyz, look, self.segments)
+        return self._supports[key]
 
     def perceive(self, frames: Sequence[Frame], ctx: StageContext) -> list[Candidate]:
         frame = frames[0]
         if frame.depth_m is None:
             raise ConfigError(f"stage {self.name} needs a depth image; camera {frame.camera!r} gives none "
                               "(give it depth images, or use an RGB-D camera)")
-        intr = depth_intrinsics(frame)
-        region = None if self.bin is None else bin_mask(intr, frame.T_base_camera, self.bin,
-                                                        -self.seal.cup_radius_m, self.bin.floor_z_m)
+        full = np.asarray(frame.depth_m)
+        st = max(1, int(self.stride_px))
+        intr = strided_intrinsics(depth_intrinsics(frame), st)
+        # Everything inside the walls, seen at the rim's height (a part's face near a wall lies further out in
+        # the image than the floor under it); the walls themselves are too steep to be faces, and whether the
+        # cup clears them is the seal's clearance test and the planner's.
+        region = None if self.bin is None else bin_mask(intr, frame.T_base_camera, self.bin, 0.0, self.bin.rim_z_m)
         empty = (self.empty_m or {}).get(frame.camera)
-        labels, segments, _plane, xyz = segment_depth(frame.depth_m, intr, self.segments, region, empty)
+        empty = None if empty is None else np.asarray(empty)[::st, ::st]
+        support = self._support(frame.camera, empty, intr, region, frame.T_base_camera)
+        depth = full[::st, ::st]
+        box = _window(region, depth, self.seal, intr)  # only the bin's pixels are worked on
+        r0, r1, c0, c1 = box
+        win = (slice(r0, r1), slice(c0, c1))
+        edges = _colour_edges(frame.rgb, full.shape, st) if self.colour_edges else None
+        labels, segments, _plane, xyz = segment_depth(
+            depth[win], crop_intrinsics(intr, box), self.segments, None if region is None else region[win],
+            None if empty is None else empty[win], support, None if edges is None else edges[win])
         covered = covered_by(labels, segments, xyz)
+        intr = crop_intrinsics(intr, box)
         R, t = frame.T_base_camera[:3, :3], frame.T_base_camera[:3, 3]
         scored = []
+        cos_max = float(np.cos(np.radians(self.max_tilt_deg)))
         for seg in segments:
-            for site in suction_sites(xyz, labels, seg.label, intr, self.seal):
+            for site in suction_sites(xyz, labels, seg.label, intr, self.seal, seg.box_px):
                 p = R @ site.point_camera_m + t
                 n = R @ site.normal_camera
+                if self.bin is not None and n[2] < cos_max:
+                    continue
                 height = float(p[2]) if self.bin is not None else seg.height_m
                 scored.append((bool(covered[seg.label]), -round(height / HEIGHT_BAND_M), -site.score, p, n, site, seg))
         scored.sort(key=lambda s: s[:3])
         ctx.metric(self.name, segments=len(segments), sites=len(scored))
-        return [Candidate.suction(p, n, self.name, score=site.score, camera=frame.camera, mask=seg.mask,
-                                  extras={"uv_px": site.uv_px, "point_camera_m": site.point_camera_m,
+        return [Candidate.suction(p, n, self.name, score=site.score, camera=frame.camera,
+                                  mask=_pasted(seg.mask, box, depth.shape, st, full.shape),
+                                  extras={"uv_px": ((site.uv_px[0] + c0) * st, (site.uv_px[1] + r0) * st),
+                                          "point_camera_m": site.point_camera_m,
                                           "normal_camera": site.normal_camera, "covered": cov,
                                           "height_m": seg.height_m, "segment": seg.label,
                                           "ring_share": site.ring_share, "ring_rms_m": site.rms_m})
                 for cov, _h, _s, p, n, site, seg in scored]
+
+
+def _window(region: np.ndarray | None, depth_m: np.ndarray, seal: SealConfig, intr) -> tuple[int, int, int, int]:
+    """``(row0, row1, col0, col1)``: the region's box, padded by the cup's clearance radius in pixels at the
+    nearest depth inside it (what the seal and clearance tests read around a site), or the whole image."""
+    h, w = depth_m.shape[:2]
+    if region is None or not np.any(region):
+        return 0, h, 0, w
+    z = depth_m[region]
+    z = z[np.isfinite(z) & (z > 0)]
+    if not len(z):
+        return 0, h, 0, w
+    pad = int(np.ceil(max(seal.clearance_m, seal.cup_radius_m) * intr.fx / float(z.min()))) + 4
+    rows, cols = np.flatnonzero(region.any(axis=1)), np.flatnonzero(region.any(axis=0))
+    return (max(int(rows[0]) - pad, 0), min(int(rows[-1]) + 1 + pad, h),
+            max(int(cols[0]) - pad, 0), min(int(cols[-1]) + 1 + pad, w))
+
+
+def _colour_edges(rgb: np.ndarray | None, depth_shape: tuple[int, ...], stride_px: int) -> np.ndarray | None:
+    """Canny edges of the colour image where it is registered to the depth (the same size), thickened to
+    two pixels and kept on the strided grid when any pixel of a stride block is an edge; None otherwise."""
+    import cv2
+
+    if rgb is None or np.shape(rgb)[:2] != tuple(depth_shape[:2]):
+        return None
+    grey = cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2GRAY)
+    grey = cv2.GaussianBlur(grey, (3, 3), 0)
+    lo = max(10.0, 0.66 * float(np.median(grey)))  # the scale follows the image's brightness
+    edge = cv2.dilate(cv2.Canny(grey, lo, 2 * lo), np.ones((2, 2), np.uint8))
+    if stride_px > 1:
+        edge = cv2.dilate(edge, np.ones((stride_px, stride_px), np.uint8), anchor=(0, 0))[::stride_px, ::stride_px]
+    return edge > 0
+
+
+def _pasted(mask: np.ndarray, box: tuple[int, int, int, int], shape: tuple[int, ...], stride_px: int,
+            full_shape: tuple[int, ...]) -> np.ndarray:
+    """A window's mask in the full image (of the strided image ``shape``, each kept pixel standing for the
+    ``stride_px`` × ``stride_px`` block it starts)."""
+    out = np.zeros(shape[:2], bool)
+    out[box[0]:box[1], box[2]:box[3]] = mask
+    if stride_px == 1:
+        return out
+    big = np.repeat(np.repeat(out, stride_px, axis=0), stride_px, axis=1)
+    return big[:full_shape[0], :full_shape[1]]

@@ -20,16 +20,23 @@ __all__ = ["CameraLook", "LookThenPerceive", "StillConfig", "until_still"]
 
 @dataclass(frozen=True)
 class CameraLook:
-    """Capture ``cameras`` in turn; with ``home``, the arm goes home first (out of a fixed camera's view)."""
+    """Capture ``cameras`` in turn; with ``home``, the arm goes home first (out of a fixed camera's view),
+    unless the tool is within ``clear_tol_m`` of one of ``clear_positions_m`` (base frame, metres: where
+    the arm was measured to hide nothing, :func:`binpick.collect.clear_view.clear_of_view`)."""
 
     cameras: tuple[str, ...]
     home: bool = True
+    clear_positions_m: tuple[tuple[float, float, float], ...] = ()
+    clear_tol_m: float = 0.02
 
     def look(self, ctx: StageContext) -> tuple[Frame, ...]:
         cell = ctx.need_cell("look")
-        if self.home:
+        if self.home and not self._clear(cell.tool_pose()[:3, 3]):
             cell.home()
         return tuple(cell.capture(c) for c in self.cameras)
+
+    def _clear(self, tool_m: np.ndarray) -> bool:
+        return any(float(np.linalg.norm(tool_m - np.asarray(p))) <= self.clear_tol_m for p in self.clear_positions_m)
 
 
 @dataclass(frozen=True, eq=False)
