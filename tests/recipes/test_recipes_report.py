@@ -42,3 +42,17 @@ def test_report_has_every_section_and_its_images(tmp_path):
 def test_svg_curves_scale_each_series():
     svg = svg_curves({"loss": [3.0, 2.0, 1.0], "empty": []}, "t")
     assert svg.count("<polyline") == 1 and "3 → 1" in svg
+
+
+def test_a_report_without_training_has_its_overlay_and_picks(tmp_path):
+    from binpick.recipes.report import write_pick_report
+
+    result = {"records": [{"attempt": 1, "part_name": "cube", "reason": "picked", "success": True, "score": 0.93},
+                          {"attempt": 2, "part_name": "cuboid", "reason": "no_seal", "success": False, "score": 0.71}]}
+    page = write_pick_report(tmp_path, result, {"overhead_candidates": np.zeros((6, 8, 3), np.uint8)},
+                             {"picking": 12.0}, "binpick demo", "picked 1 of 2")
+    html = page.read_text()
+    assert "picked 1 of 2" in html and "assets/overlay_overhead_candidates.png" in html
+    assert (tmp_path / "assets/overlay_overhead_candidates.png").exists()
+    assert "<th>score</th>" in html and "<th>iterations</th>" not in html  # only the columns the records have
+    assert html.count("<tr") == 3

@@ -86,7 +86,7 @@ def _binpick_demo(parts: int, kinds: tuple[str, ...], seed: int, light: str, out
             f"{s['wall_s_per_pick']:.2f} s wall per pick, onboarding: none")
     report = write_pick_report(out, result, {"overhead_candidates": overlay(frame, candidates, records)}, timings,
                                "binpick demo: binpick's own recipe", line)
-    _print_table(result, "binpick picking")
+    _print_table(result, "binpick picking", (("seal score", "score", "{:.2f}"), ("tilt °", "tilt_deg", "{:.0f}")))
     results.print(f"{line}, total {time.perf_counter() - t0:.0f} s\nreport: {report}")
 
 
@@ -123,7 +123,8 @@ def _two_level_demo(parts: int, part: str, seed: int, light: str, out: Path) -> 
     s = result["summary"]
     timings["picking"] = time.perf_counter() - t1
     report = write_report(out, models, result, overlays, timings)
-    _print_table(result, "two-level picking")
+    _print_table(result, "two-level picking", (("iterations", "iterations", "{}"),
+                                                ("1st-level error mm", "first_level_error_mm", "{:.1f}")))
     results.print(
         f"picked {s['picked']}/{s['attempts']} ({percent(s['success_rate'])}), left in bin {s['remaining']}, "
         f"stopped: {result['stop_reason']}, iterations mean {s['iterations_mean']}, first-level error "
@@ -147,15 +148,16 @@ def _pick_one_bin(name: str, cfg, recipe, build, observers, out: Path) -> dict:
     return result
 
 
-def _print_table(result: dict, title: str) -> None:
+def _print_table(result: dict, title: str, columns: tuple[tuple[str, str, str], ...]) -> None:
+    """The executed picks: number, part, result, then ``columns`` (header, record key, format), then sim s."""
     table = Table(title=title)
-    for col, just in (("#", "right"), ("part", "left"), ("result", "left"), ("iterations", "right"),
-                      ("1st-level error mm", "right"), ("sim s", "right")):
+    for col, just in (("#", "right"), ("part", "left"), ("result", "left"), *((c[0], "right") for c in columns),
+                      ("sim s", "right")):
         table.add_column(col, justify=just)
     for r in result["records"]:
         if not r["executed"]:
             continue
-        err = r.get("first_level_error_mm")
+        extra = ["-" if r.get(key) is None else fmt.format(r[key]) for _h, key, fmt in columns]
         table.add_row(str(r["attempt"]), f"{r.get('part_name', '?')} #{r.get('part_id')}", r["reason"][:50],
-                      str(r.get("iterations")), "-" if err is None else f"{err:.1f}", f"{r['sim_s']:.1f}")
+                      *extra, f"{r['sim_s']:.1f}")
     results.print(table)
