@@ -68,7 +68,8 @@ def test_compare_writes_every_column_and_resumes(tmp_path, monkeypatch):
     partials = []
     result = run_compare(cfg, tmp_path, on_cell=partials.append)
     groups = result["recipes"]["binpick"]
-    assert set(groups) == {"a", "b", "c", "all"}  # binpick has no jaw groups
+    assert set(groups) == {"a", "b", "c", "all"}  # binpick has no jaw groups, and says so
+    assert set(result["skipped"]["binpick"]) == {"jaw", "jaw_mixed"}
     for g, v in groups.items():
         assert KEYS <= set(v), g
         assert v["onboarding_s"] == 0.0 and v["manual_labels"] == 0

@@ -147,13 +147,20 @@ def compare_bins(cfg: CompareConfig, mesh_parts: tuple[str, ...]) -> list[BinSpe
     return bins
 
 
+PERCEPTION_KEYS = ("seconds", "inference_s")
+"""Where a record keeps its perception time: the plain sense stage's ``seconds``, else a recipe's network
+inference. A recipe that records neither (seed 000's first level times its looks and waits together) has
+none (``perception_ms`` null), rather than a number that is not perception."""
+
+
 def _cycles_perception_ms(episodes: list[dict]) -> list[float]:
-    """The perceive stage's time, once per cycle (records of one cycle share it)."""
+    """The perception time, once per cycle (records of one cycle share it), milliseconds."""
     seen: dict[tuple[int, int], float] = {}
     for e in episodes:
         for r in e["records"]:
-            if r.get("seconds") is not None:
-                seen.setdefault((e["seed"], r["cycle"]), 1000.0 * float(r["seconds"]))
+            key = next((k for k in PERCEPTION_KEYS if r.get(k) is not None), None)
+            if key is not None:
+                seen.setdefault((e["seed"], r["cycle"]), 1000.0 * float(r[key]))
     return list(seen.values())
 
 
@@ -214,6 +221,11 @@ def run_compare(cfg: CompareConfig, out_dir: Path, say: Say = lambda _m: None,
         entry = get_recipe(name)
         rcfg = cfg.recipe_config(name)
         groups = TOOL_GROUPS[entry.needs.tool_kind]
+        for other, gs in TOOL_GROUPS.items():
+            if other != entry.needs.tool_kind:
+                for g in gs:
+                    record["skipped"].setdefault(name, {})[g] = (f"{name} picks with the {entry.needs.tool_kind} "
+                                                                 f"tool; group {g} is for {other} recipes")
         results = dict(done.get(name, {}))
         models_of: dict[tuple[str, ...], object] = {}
         onboard_time: dict[tuple[str, ...], float | None] = {}

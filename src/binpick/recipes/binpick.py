@@ -40,7 +40,7 @@ __all__ = ["BinpickConfig", "BinpickModels", "onboard", "depth_suction_stage", "
 @dataclass(frozen=True)
 class BinpickConfig:
     # Against the empty bin's smoothed depth a 4 mm plate stands out (the sensor's noise is ~1.5 mm per pixel).
-    segments: DepthSegmentConfig = field(default_factory=lambda: DepthSegmentConfig(empty_tolerance_m=0.0022))
+    segments: DepthSegmentConfig = field(default_factory=lambda: DepthSegmentConfig(empty_tolerance_m=0.0016))
     # cup_radius_m follows the cell's tool; below a seal score of 0.5 picks failed 18 times in 19, and sites
     # tilted more than 35° failed half the time (bench compare): such parts are pressed flat instead
     seal: SealConfig = field(default_factory=lambda: SealConfig(min_score=0.7))
