@@ -56,6 +56,14 @@ def test_bad_settings_fail_in_one_line():
     assert CompareConfig(recipe_overrides=("binpick:seal.min_score=0.6",)).recipe_config("binpick").seal.min_score == 0.6
 
 
+def test_a_bad_part_fails_before_any_bin(tmp_path):
+    from binpick.errors import MeshError
+
+    with pytest.raises(MeshError, match="does not exist"):
+        run_compare(CompareConfig(recipes=("binpick",), parts=(str(tmp_path / "nope.stl"),)), tmp_path)
+    assert not (tmp_path / "meshes").exists()
+
+
 def test_compare_writes_every_column_and_resumes(tmp_path, monkeypatch):
     """binpick alone on tiny bins: the JSON has every key per group and over all; a run given its own
     partial record does no bin again and gives the same numbers."""

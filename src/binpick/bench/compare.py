@@ -31,6 +31,7 @@ from binpick.bench.recipe_picks import run_bins, summarise
 from binpick.bench.scorers import scorers_for
 from binpick.cell.sim.cell import SimCell
 from binpick.cell.sim.config import SimCellConfig
+from binpick.cell.sim.parts import load_part
 from binpick.errors import BinpickError, ConfigError
 from binpick.pipeline.cache import digest, recorded_steps
 from binpick.recipes.registry import JAW_PARTS, RECIPES, get_recipe
@@ -203,6 +204,8 @@ def run_compare(cfg: CompareConfig, out_dir: Path, say: Say = lambda _m: None,
     group; ``resume`` (such a record, of the same config) skips what it already holds.
     """
     t_start = time.perf_counter()
+    for part in cfg.parts:  # a bad mesh or name fails here, in one line, before any bin is run
+        load_part(part, cup_radius_m=0.015)
     meshes = random_mesh_parts(out_dir / "meshes", cfg.random_meshes, cfg.seed) if cfg.random_meshes else ()
     mesh_parts = tuple(str(p) for p in meshes) + tuple(cfg.parts)
     if not mesh_parts:
