@@ -72,3 +72,22 @@ def test_a_part_resting_on_a_wall_is_seen():
     u0 = int(round(159.5 + 300.0 * 0.155 / 0.86))
     depth[110:125, u0:u0 + 6] -= 0.04
     assert compare_with_reference(depth, T_DOWN, reference, BIN)[0] is False
+
+
+def test_raised_patches_are_the_things_above_the_empty_floor_largest_first():
+    from binpick.perception.empty_bin import raised_patches
+
+    empty = np.full((60, 80), 1.0)
+    depth = empty.copy()
+    depth[10:20, 10:20] = 0.95  # 5 cm up, 100 px
+    depth[40:50, 40:60] = 0.97  # 3 cm up, 200 px
+    depth[30:32, 70:72] = 0.90  # a 4-px speck
+    depth[5, 5] = 0.0  # a hole
+    mask = np.ones_like(empty, bool)
+    px_m2 = 1e-5  # fx·fy = 1e5 px²: a pixel at 1 m covers 10 mm²
+    patches = raised_patches(depth, empty, mask, 0.02, 1e5, 20 * px_m2)
+    assert [int(p.sum()) for p, _a in patches] == [200, 100]
+    assert raised_patches(depth, empty, mask, 0.04, 1e5, 20 * px_m2)[0][0].sum() == 100  # the 3 cm patch is too low
+    assert len(raised_patches(depth, empty, mask, 0.02, 1e5, 150 * px_m2)) == 1  # 100 px at 0.95 m is too small
+    mask[:, :30] = False
+    assert len(raised_patches(depth, empty, mask, 0.02, 1e5, 20 * px_m2)) == 1

@@ -1,26 +1,6 @@
-"""The recovery stage: patches above the empty bin, and a press on the highest one in the cell."""
+"""The recovery stage: a press on the highest thing above the empty bin, in the cell."""
 
-import numpy as np
 import pytest
-
-from binpick.stages.depth_nudge import raised_patches
-
-
-def test_raised_patches_are_the_things_above_the_empty_floor_largest_first():
-    empty = np.full((60, 80), 1.0)
-    depth = empty.copy()
-    depth[10:20, 10:20] = 0.95  # 5 cm up, 100 px
-    depth[40:50, 40:60] = 0.97  # 3 cm up, 200 px
-    depth[30:32, 70:72] = 0.90  # a 4-px speck
-    depth[5, 5] = 0.0  # a hole
-    mask = np.ones_like(empty, bool)
-    px_m2 = 1e-5  # fx·fy = 1e5 px²: a pixel at 1 m covers 10 mm²
-    patches = raised_patches(depth, empty, mask, 0.02, 20 * px_m2, 1e5)
-    assert [int(p.sum()) for p in patches] == [200, 100]
-    assert raised_patches(depth, empty, mask, 0.04, 20 * px_m2, 1e5)[0].sum() == 100  # the 3 cm patch is too low
-    assert len(raised_patches(depth, empty, mask, 0.02, 150 * px_m2, 1e5)) == 1  # 100 px at 0.95 m is too small
-    mask[:, :30] = False
-    assert len(raised_patches(depth, empty, mask, 0.02, 20 * px_m2, 1e5)) == 1
 
 
 def test_a_press_lands_on_the_highest_part_and_the_arm_comes_back_up(tmp_path, monkeypatch):

@@ -24,7 +24,8 @@ from binpick.errors import ConfigError
 from binpick.geometry.camera import CameraIntrinsics, project_points
 from binpick.geometry.transforms import invert_T, transform_points
 
-__all__ = ["EmptyBinConfig", "EmptyReference", "bin_mask", "occupied_patches", "compare_with_reference"]
+__all__ = ["EmptyBinConfig", "EmptyReference", "bin_mask", "raised_patches", "occupied_patches",
+           "compare_with_reference"]
 
 
 @dataclass(frozen=True)
@@ -88,23 +89,30 @@ def bin_mask(intr: CameraIntrinsics, T_base_camera: np.ndarray, region: BinRegio
     return mask.astype(bool)
 
 
-def occupied_patches(depth_m: np.ndarray, reference_m: np.ndarray, mask: np.ndarray, intr: CameraIntrinsics,
-                     cfg: EmptyBinConfig) -> list[float]:
-    """Areas (m², largest first) of the connected patches inside ``mask`` where ``depth_m`` is nearer than
-    ``reference_m`` by more than ``cfg.min_height_m`` (all ``(H, W)``, metres)."""
+def raised_patches(depth_m: np.ndarray, reference_m: np.ndarray, mask: np.ndarray, min_height_m: float,
+                   fx_fy: float, min_area_m2: float = 0.0) -> list[tuple[np.ndarray, float]]:
+    """``(pixel mask, area m²)`` of the connected patches inside ``mask`` where ``depth_m`` is nearer the
+    camera than ``reference_m`` (the empty bin) by more than ``min_height_m`` (all ``(H, W)``, metres; 0 or
+    NaN unknown), largest first, each at least ``min_area_m2`` as seen (a pixel at depth z covers
+    z² / (fx·fy); ``fx_fy`` = fx·fy in px²)."""
     d = np.nan_to_num(np.asarray(depth_m, np.float64), nan=0.0)
     r = np.nan_to_num(np.asarray(reference_m, np.float64), nan=0.0)
     if d.shape != r.shape or d.shape != mask.shape:
         raise ConfigError(f"the depth image {d.shape} and the empty-bin reference {r.shape} differ in size: "
                           "capture the reference again with the same camera settings")
-    near = mask & (d > 0) & (r > 0) & (r - d > cfg.min_height_m)
+    near = mask & (d > 0) & (r > 0) & (r - d > min_height_m)
     near = cv2.morphologyEx(near.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(near, connectivity=8)
-    areas = []
-    for k in range(1, n):
-        z = d[labels == k]
-        areas.append(float(np.sum(z * z)) / (intr.fx * intr.fy))
-    return sorted(areas, reverse=True)
+    n, labels, _, _ = cv2.connectedComponentsWithStats(near, connectivity=8)
+    areas = np.bincount(labels.ravel(), weights=(d * d).ravel() / fx_fy, minlength=n)
+    order = sorted(range(1, n), key=lambda k: -areas[k])
+    return [(labels == k, float(areas[k])) for k in order if areas[k] >= min_area_m2]
+
+
+def occupied_patches(depth_m: np.ndarray, reference_m: np.ndarray, mask: np.ndarray, intr: CameraIntrinsics,
+                     cfg: EmptyBinConfig) -> list[float]:
+    """Areas (m², largest first) of the connected patches inside ``mask`` where ``depth_m`` is nearer than
+    ``reference_m`` by more than ``cfg.min_height_m`` (all ``(H, W)``, metres)."""
+    return [a for _m, a in raised_patches(depth_m, reference_m, mask, cfg.min_height_m, intr.fx * intr.fy)]
 
 
 def compare_with_reference(depth_m: np.ndarray, T_base_camera: np.ndarray, reference: EmptyReference,

@@ -12,7 +12,6 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
-import cv2
 import numpy as np
 
 from binpick.cell.description import BinRegion
@@ -20,25 +19,10 @@ from binpick.cell.interface import Frame, depth_intrinsics
 from binpick.control.nudge import NudgeConfig, execute_nudge, press_point
 from binpick.geometry.depth import xyz_image
 from binpick.geometry.transforms import transform_points
-from binpick.perception.empty_bin import bin_mask
+from binpick.perception.empty_bin import bin_mask, raised_patches
 from binpick.pipeline.stages import StageContext
 
-__all__ = ["DepthNudge", "raised_patches"]
-
-
-def raised_patches(depth_m: np.ndarray, empty_m: np.ndarray, mask: np.ndarray, min_height_m: float,
-                   min_area_m2: float, fx_fy: float) -> list[np.ndarray]:
-    """Pixel masks of the connected patches inside ``mask`` that lie more than ``min_height_m`` nearer the
-    camera than the empty bin (both ``(H, W)`` depth, metres; 0 or NaN unknown), each at least
-    ``min_area_m2`` as seen (a pixel at depth z covers z² / (fx·fy), ``fx_fy`` = fx·fy in px²), largest
-    first."""
-    d = np.nan_to_num(np.asarray(depth_m, np.float64))
-    e = np.nan_to_num(np.asarray(empty_m, np.float64))
-    near = (mask & (d > 0) & (e > 0) & (e - d > min_height_m)).astype(np.uint8)
-    near = cv2.morphologyEx(near, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
-    n, labels, _, _ = cv2.connectedComponentsWithStats(near, connectivity=8)
-    areas = np.bincount(labels.ravel(), weights=(d * d).ravel() / fx_fy, minlength=n)
-    return [labels == k for k in sorted(range(1, n), key=lambda k: -areas[k]) if areas[k] >= min_area_m2]
+__all__ = ["DepthNudge"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,8 +55,8 @@ class DepthNudge:
             mask = bin_mask(intr, frame.T_base_camera, self.bin, 0.0, self.bin.floor_z_m)
             xyz = xyz_image(frame.depth_m, intr)
             tops = []
-            for patch in raised_patches(frame.depth_m, empty, mask, self.min_height_m, self.min_patch_m2,
-                                        intr.fx * intr.fy):
+            for patch, _area in raised_patches(frame.depth_m, empty, mask, self.min_height_m, intr.fx * intr.fy,
+                                               self.min_patch_m2):
                 pts = transform_points(frame.T_base_camera, xyz[patch & np.isfinite(xyz).all(axis=2)])
                 if len(pts):
                     tops.append(pts)
