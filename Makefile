@@ -1,13 +1,14 @@
 # binpick: `make demo` sets up and runs the main job; `make test` sets up, checks the import layers
 # (lint-imports, contracts in pyproject.toml) and runs the tests.
 # Both create .venv/ when it is missing and install every Python package pinned in requirements.lock.
-# The cell renders offscreen with Mesa through EGL; missing Debian packages are installed with apt-get.
+# The cell renders offscreen with Mesa through EGL, and the dashboard test runs in headless Chromium; missing
+# Debian packages are installed with apt-get.
 
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
-DEBIAN_PACKAGES := libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri libgles2 libglvnd0
+DEBIAN_PACKAGES := libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri libgles2 libglvnd0 chromium
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 

@@ -7,21 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
-from binpick.bench.timing import median_ms
+from binpick.bench.timing import median_ms, rss_mb
 
 __all__ = ["rss_mb", "session_memory_mb", "model_timings", "hog_timings"]
 
-
-
-def rss_mb() -> float:
-    """Resident memory of this process, MB (Linux ``/proc/self/status``; NaN elsewhere)."""
-    try:
-        for line in Path("/proc/self/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
-                return float(line.split()[1]) / 1024.0
-    except OSError:
-        pass
-    return float("nan")
 
 
 _MEMORY_PROBE = """

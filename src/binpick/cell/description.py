@@ -21,7 +21,8 @@ import numpy as np
 from binpick.errors import UnknownNameError
 from binpick.geometry.camera import CameraIntrinsics
 
-__all__ = ["BinRegion", "CameraModel", "ToolDescription", "CellDescription"]
+__all__ = ["BinRegion", "CameraModel", "ToolDescription", "CellDescription", "description_to_dict",
+           "description_from_dict"]
 
 
 @dataclass(frozen=True)
@@ -136,3 +137,33 @@ class CellDescription:
         """Plain, JSON-able data for cache keys: the cameras, the tool, the bin and the tray."""
         return {"cameras": [c.identity() for c in self.cameras], "tool": self.tool.identity(),
                 "bin": dataclasses.asdict(self.bin), "tray": dataclasses.asdict(self.tray)}
+
+
+def _intr_dict(i: CameraIntrinsics | None) -> dict[str, object] | None:
+    return None if i is None else dataclasses.asdict(i) | {"dist": [float(d) for d in i.dist]}
+
+
+def _intr(d: Mapping[str, object] | None) -> CameraIntrinsics | None:
+    return None if d is None else CameraIntrinsics(**{**d, "dist": tuple(d["dist"])})  # type: ignore[arg-type]
+
+
+def description_to_dict(desc: CellDescription) -> dict[str, object]:
+    """The exact, JSON-able form of a description (:func:`description_from_dict` reads it back)."""
+    return {"cameras": [{"name": c.name, "intrinsics": _intr_dict(c.intrinsics), "mount": c.mount,
+                         "T_mount_camera": np.asarray(c.T_mount_camera, float).tolist(), "has_depth": c.has_depth,
+                         "depth_intrinsics": _intr_dict(c.depth_intrinsics)} for c in desc.cameras],
+            "tool": {"kind": desc.tool.kind, "params": {k: float(v) for k, v in desc.tool.params.items()}},
+            "bin": dataclasses.asdict(desc.bin), "tray": dataclasses.asdict(desc.tray)}
+
+
+def description_from_dict(data: Mapping[str, object]) -> CellDescription:
+    """A description from :func:`description_to_dict`'s form; KeyError/TypeError/ValueError when malformed."""
+    def region(d):
+        return BinRegion(tuple(d["center_xy_m"]), tuple(d["inner_size_m"]), float(d["floor_z_m"]), float(d["rim_z_m"]))
+
+    cams = tuple(CameraModel(c["name"], _intr(c["intrinsics"]), c["mount"], np.asarray(c["T_mount_camera"], float),
+                             bool(c["has_depth"]), _intr(c.get("depth_intrinsics")))  # type: ignore[arg-type]
+                 for c in data["cameras"])  # type: ignore[union-attr]
+    tool = data["tool"]
+    return CellDescription(cams, ToolDescription(tool["kind"], dict(tool.get("params", {}))),  # type: ignore[index]
+                           region(data["bin"]), region(data["tray"]))

@@ -266,3 +266,39 @@ def compare(
     md, page = write_bench_report(result, json_out.parent, json_out.stem)
     results.print(markdown_tables(result))
     results.print(f"{result['seconds']:.0f} s → {json_out}, {md}, {page}")
+
+
+@bench_app.command("serve")
+@friendly_errors(cell="--cell")
+def serve(
+    json_out: Annotated[Path, typer.Option("--json", help="Where to write the results.")],
+    quick: Annotated[bool, typer.Option("--quick", help="Fewer requests, cases and parts.")] = False,
+    requests: Annotated[int | None, typer.Option("--requests", help="POST /detect requests (default 1000).")] = None,
+    run_dir: Annotated[Path | None, typer.Option("--run-dir", help="The service's records (default: a temporary "
+                                                                   "folder).")] = None,
+    cell_overrides: Annotated[list[str] | None, typer.Option("--cell", help="A cell.yaml or a cell config field.")] = None,
+) -> None:
+    """The vision service over the twin: a bin emptied by the reference client, replay, load and fuzzing."""
+    ensure_offscreen_gl()
+    import dataclasses
+    import tempfile
+
+    from binpick.atomic_io import write_json_atomic
+    from binpick.bench.serve_bench import ServeBenchConfig, bench_serve
+    from binpick.cli.common import cell_config
+    from binpick.wiring.camera_models import with_camera_models
+
+    cfg = ServeBenchConfig.quick() if quick else ServeBenchConfig()
+    if requests is not None:
+        cfg = dataclasses.replace(cfg, requests=requests, warmup=min(cfg.warmup, requests // 5))
+    cell = with_camera_models(cell_config(cfg.twin_parts, list(cfg.parts), "strong", cfg.seed, False, cell_overrides),
+                              say=lambda m: console.print(f"[cyan]{m}"))
+    with tempfile.TemporaryDirectory(prefix="binpick-serve-bench-") as tmp:
+        doc = bench_serve(cell, cfg, run_dir or Path(tmp), lambda m: console.print(f"[cyan]{m}"))
+    write_json_atomic(json_out, doc)
+    t, f = doc["twin"], doc["fuzz"]
+    results.print(f"[bold]serve[/]: detect p50 {doc['detect_ms_p50']} ms, p99 {doc['detect_ms_p99']} ms, "
+                  f"{doc['errors']} errors, RSS growth {doc['rss_growth_mb']} MB; fuzz {f['cases']} cases, "
+                  f"{f['server_errors']} ≥ 500, alive {f['alive']}; twin {t['picked_reported']}/{t['attempts']} picked, "
+                  f"{t['delivered']}/{t['parts']} delivered; replay {doc['replay']['unchanged']}/"
+                  f"{doc['replay']['cycles']} → {json_out}")

@@ -15,6 +15,7 @@ from binpick.cli.detect import detect
 from binpick.cli.eval import eval_app
 from binpick.cli.photos import photos
 from binpick.cli.run import run
+from binpick.cli.serve import replay, serve, stats
 from binpick.cli.sim import sim_app
 from binpick.cli.synth import export_app, synth
 from binpick.cli.train import train
@@ -42,6 +43,9 @@ app.command("synth", help="Synthesise a training dataset from a photo folder.")(
 app.command("demo", help="The main job: pick a 12-part bin in the cell and print a summary.")(demo)
 app.command("run", help="Run a vision recipe on a fresh bin in the cell (onboards the part if needed).")(run)
 app.command("detect", help="Find pick candidates in image files (colour, depth, camera calibration).")(detect)
+app.command("serve", help="The vision service: robot socket, HTTP API, dashboard; the simulated cell as a twin.")(serve)
+app.command("replay", help="Re-run a recipe's perception on recorded service cycles (regression test).")(replay)
+app.command("stats", help="Statistics of a vision service's recorded cycles.")(stats)
 app.command("photos", help="Shoot backgrounds, part photos and calibration views in the cell.")(photos)
 app.command("train", help="Train a recipe network (locator, segmenter, unet, normal, position, occlusion) on a dataset.")(train)
 

@@ -67,8 +67,8 @@ def plan_suction_pick(cell: Cell, point_m: np.ndarray, normal: np.ndarray, cfg: 
         T_pre[:3, 3] = np.asarray(point_m) + fraction * cfg.approach_m * n
         if cell.reachable_tool_pose(T_pre, yaw_search=False) is None:
             continue
-        T_above = _pointing_down_above(T_pre, cfg.transit_z_m)
-        T_lift = _pointing_down_above(T_grasp, cfg.transit_z_m)
+        T_above = pointing_down_above(T_pre, cfg.transit_z_m)
+        T_lift = pointing_down_above(T_grasp, cfg.transit_z_m)
         route = np.vstack([_tcp_segment(T_above, T_pre), _tcp_segment(T_pre, T_grasp), _tcp_segment(T_grasp, T_lift)])
         if cell.workspace.violation(route) is None and all(
             cell.reachable_tool_pose(T, yaw_search=False) is not None for T in (T_above, T_lift)
@@ -91,7 +91,7 @@ def _tcp_segment(T0: np.ndarray, T1: np.ndarray) -> np.ndarray:
     return segment_points(T0[:3, 3], T1[:3, 3])
 
 
-def _pointing_down_above(T: np.ndarray, z_m: float) -> np.ndarray:
+def pointing_down_above(T: np.ndarray, z_m: float) -> np.ndarray:
     """T moved up to height z_m and untilted: tool +z straight down, same heading."""
     x = T[:3, 0].copy()
     x[2] = 0.0
@@ -171,7 +171,7 @@ def lift_to_transit(cell: Cell, cfg: SuctionPickConfig) -> None:
     (a tilted tool high over the far side of the bin is out of the arm's reach)."""
     T = cell.tool_pose()
     if T[2, 3] < cfg.transit_z_m - 0.005:
-        cell.move_tool(_pointing_down_above(T, cfg.transit_z_m), cfg.lift_speed_m_s)
+        cell.move_tool(pointing_down_above(T, cfg.transit_z_m), cfg.lift_speed_m_s)
 
 
 def _recover(cell: Cell, cfg: SuctionPickConfig) -> None:
