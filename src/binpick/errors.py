@@ -121,6 +121,11 @@ class UnreachableError(CellError):
     """No collision-free joint configuration reaches the requested tool pose."""
 
 
+class ProtectiveStopError(CellError):
+    """The robot stopped on a protective stop during a move; it must be recovered (and homed) before it moves
+    again."""
+
+
 class ImageError(BinpickError):
     """An input image is unreadable or unusable (wrong size, channels, empty mask…)."""
 

@@ -11,6 +11,13 @@ Example (paths are relative to the file; lengths in metres)::
       workspace: {lo_m: [0.2, -0.5, 0.0], hi_m: [0.9, 0.5, 0.8]} # optional: intersected with the cell's own
     tool: {kind: suction}            # and the tool's sizes, e.g. cup_radius_m: 0.015
     parts: [cuboid]                  # built-in names or mesh paths
+    bin:  {center_xy_m: [0.5, 0.0], inner_size_m: [0.36, 0.26], floor_z_m: 0.02, rim_z_m: 0.14}  # hardware
+    tray: {center_xy_m: [0.0, 0.45], inner_size_m: [0.3, 0.2], floor_z_m: 0.01, rim_z_m: 0.06}   # hardware
+
+Hardware drivers (:mod:`binpick.wiring.hardware`) take their own keys beside these: a camera's ``device``
+(OpenCV index, URL or video file), ``serial`` (RealSense), ``path`` (a folder of recorded frames),
+``width_px``, ``height_px``, ``fps``, ``flush``; the robot's ``host`` and the other fields of
+:class:`binpick.cell.hardware.ur_robot.URConfig`. The simulated cell has its own bin and tray.
 
 Every section is optional. A camera's ``intrinsics`` is the OpenCV YAML of ``binpick calibrate camera``,
 its ``pose`` the ``T_base_camera`` (``mount: fixed``) or ``T_tool_camera`` (``mount: tool``) of
@@ -27,13 +34,16 @@ from pathlib import Path
 import numpy as np
 
 from binpick.cell.camera_files import read_intrinsics, read_pose
-from binpick.cell.description import CameraModel
+from binpick.cell.description import BinRegion, CameraModel
 from binpick.errors import ConfigError, UnknownNameError
 
 __all__ = ["CameraEntry", "RobotEntry", "CellFile", "load_cell_file", "cell_file_text", "calibrated_models"]
 
 MOUNTS = ("fixed", "tool")
-SECTIONS = ("cameras", "robot", "tool", "parts")
+SECTIONS = ("cameras", "robot", "tool", "parts", "bin", "tray")
+CAMERA_KEYS = ("driver", "intrinsics", "pose", "mount")
+CAMERA_DRIVER_KEYS = ("device", "serial", "path", "width_px", "height_px", "fps", "flush")
+REGION_KEYS = ("center_xy_m", "inner_size_m", "floor_z_m", "rim_z_m")
 
 
 @dataclass(frozen=True)
@@ -45,6 +55,7 @@ class CameraEntry:
     intrinsics: Path | None = None
     pose: Path | None = None
     mount: str | None = None  # "fixed" or "tool"; None: the driver's
+    settings: Mapping[str, object] = field(default_factory=dict)  # the driver's own keys
 
 
 @dataclass(frozen=True)
@@ -55,6 +66,7 @@ class RobotEntry:
     home_joints_rad: tuple[float, ...] | None = None
     workspace_lo_m: tuple[float, float, float] | None = None
     workspace_hi_m: tuple[float, float, float] | None = None
+    settings: Mapping[str, object] = field(default_factory=dict)  # the driver's own keys (host, speeds, I/O)
 
 
 @dataclass(frozen=True)
@@ -66,6 +78,8 @@ class CellFile:
     robot: RobotEntry = field(default_factory=RobotEntry)
     tool: Mapping[str, object] = field(default_factory=dict)
     parts: tuple[str, ...] = ()
+    bin: BinRegion | None = None
+    tray: BinRegion | None = None
 
     def camera(self, name: str) -> CameraEntry | None:
         return next((c for c in self.cameras if c.name == name), None)
@@ -85,9 +99,9 @@ def _vec3(path: Path, v: object, key: str) -> tuple[float, float, float]:
 def _camera(path: Path, name: str, spec: object) -> CameraEntry:
     if not isinstance(spec, Mapping):
         raise _fail(path, f"cameras.{name} must be a mapping with driver, intrinsics, pose, mount")
-    unknown = sorted(set(spec) - {"driver", "intrinsics", "pose", "mount"})
+    unknown = sorted(set(spec) - set(CAMERA_KEYS) - set(CAMERA_DRIVER_KEYS))
     if unknown:
-        raise UnknownNameError(f"key of cameras.{name} in {path}", unknown[0], ["driver", "intrinsics", "pose", "mount"])
+        raise UnknownNameError(f"key of cameras.{name} in {path}", unknown[0], CAMERA_KEYS + CAMERA_DRIVER_KEYS)
     mount = spec.get("mount")
     if mount is not None and mount not in MOUNTS:
         raise UnknownNameError(f"mount of camera {name} in {path}", str(mount), MOUNTS)
@@ -96,7 +110,36 @@ def _camera(path: Path, name: str, spec: object) -> CameraEntry:
         v = spec.get(key)
         return None if v is None else (path.parent / str(v)).resolve()
 
-    return CameraEntry(str(name), str(spec.get("driver", "sim")), rel("intrinsics"), rel("pose"), mount)
+    settings = {k: spec[k] for k in CAMERA_DRIVER_KEYS if k in spec}
+    if isinstance(settings.get("path"), str):
+        settings["path"] = str((path.parent / str(settings["path"])).resolve())
+    if isinstance(settings.get("device"), str) and not str(settings["device"]).isdigit() \
+            and "://" not in str(settings["device"]):
+        settings["device"] = str((path.parent / str(settings["device"])).resolve())
+    return CameraEntry(str(name), str(spec.get("driver", "sim")), rel("intrinsics"), rel("pose"), mount, settings)
+
+
+def _region(path: Path, name: str, spec: object) -> BinRegion | None:
+    if spec is None:
+        return None
+    if not isinstance(spec, Mapping):
+        raise _fail(path, f"{name} must be a mapping of {', '.join(REGION_KEYS)} (metres)")
+    unknown = sorted(set(spec) - set(REGION_KEYS))
+    if unknown:
+        raise UnknownNameError(f"key of {name} in {path}", unknown[0], REGION_KEYS)
+    missing = [k for k in REGION_KEYS if k not in spec]
+    if missing:
+        raise _fail(path, f"{name} needs {', '.join(missing)} (metres)")
+    try:
+        c = np.asarray(spec["center_xy_m"], float).reshape(2)
+        size = np.asarray(spec["inner_size_m"], float).reshape(2)
+        floor, rim = float(spec["floor_z_m"]), float(spec["rim_z_m"])
+    except (TypeError, ValueError):
+        raise _fail(path, f"{name}: center_xy_m and inner_size_m are two numbers, floor_z_m and rim_z_m one "
+                          "(metres)") from None
+    if not (np.all(np.isfinite(np.r_[c, size, floor, rim])) and np.all(size > 0) and rim > floor):
+        raise _fail(path, f"{name}: sizes must be positive and rim_z_m above floor_z_m")
+    return BinRegion((float(c[0]), float(c[1])), (float(size[0]), float(size[1])), floor, rim)
 
 
 def load_cell_file(path: str | os.PathLike) -> CellFile:
@@ -122,7 +165,14 @@ def load_cell_file(path: str | os.PathLike) -> CellFile:
     if not isinstance(robot, Mapping):
         raise _fail(path, "robot must be a mapping (driver, home_joints_rad, workspace)")
     ws = robot.get("workspace") or {}
+    if not isinstance(ws, Mapping):
+        raise _fail(path, "robot.workspace must be a mapping of lo_m and hi_m (metres)")
     home = robot.get("home_joints_rad")
+    if home is not None:
+        h = np.asarray(home, dtype=float).ravel() if isinstance(home, list | tuple) and all(
+            isinstance(v, int | float) for v in home) else np.array([np.nan])
+        if not np.all(np.isfinite(h)) or h.size == 0:
+            raise _fail(path, "robot.home_joints_rad must be a list of joint positions in radians")
     tool = doc.get("tool") or {}
     if not isinstance(tool, Mapping):
         raise _fail(path, "tool must be a mapping, e.g. {kind: suction}")
@@ -135,10 +185,13 @@ def load_cell_file(path: str | os.PathLike) -> CellFile:
         RobotEntry(str(robot.get("driver", "sim")),
                    None if home is None else tuple(float(v) for v in home),
                    _vec3(path, ws["lo_m"], "lo_m") if "lo_m" in ws else None,
-                   _vec3(path, ws["hi_m"], "hi_m") if "hi_m" in ws else None),
+                   _vec3(path, ws["hi_m"], "hi_m") if "hi_m" in ws else None,
+                   {k: v for k, v in robot.items() if k not in ("driver", "home_joints_rad", "workspace")}),
         dict(tool),
         tuple(str((path.parent / p).resolve()) if ("/" in str(p) or str(p).endswith((".stl", ".obj", ".ply")))
               else str(p) for p in parts),
+        _region(path, "bin", doc.get("bin")),
+        _region(path, "tray", doc.get("tray")),
     )
 
 

@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from binpick.cell.description import CellDescription
-from binpick.cell.frame_folder import is_frame_folder, read_frame_folder
+from binpick.cell.frame_folder import read_frame_folder
+from binpick.cell.hardware.folder_camera import FolderCamera, frame_folders
 from binpick.cell.interface import Frame
 from binpick.cell.workspace import Box, WorkspaceLimits
 from binpick.errors import CellError, ConfigError, UnknownNameError
@@ -23,19 +24,6 @@ from binpick.errors import CellError, ConfigError, UnknownNameError
 __all__ = ["FolderCell", "frame_folders"]
 
 _NO_ROBOT = "a folder of recorded frames has no robot to move"
-
-
-def frame_folders(root: Path) -> list[Path]:
-    """The frame folders under ``root`` (or ``root`` itself), oldest first by name."""
-    root = Path(root)
-    if is_frame_folder(root):
-        return [root]
-    if not root.is_dir():
-        raise ConfigError(f"frame folder {root} does not exist")
-    found = sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith(".") and is_frame_folder(p))
-    if not found:
-        raise ConfigError(f"{root} holds no frame folders (each needs rgb.png and camera.yaml)")
-    return found
 
 
 class FolderCell:
@@ -51,11 +39,10 @@ class FolderCell:
     def __init__(self, folders: Sequence[Path], description: CellDescription,
                  workspace: WorkspaceLimits | None = None, T_base_tool: np.ndarray | None = None) -> None:
         self._desc = description
-        self._folders: dict[str, list[Path]] = {}
+        by_camera: dict[str, list[Path]] = {}
         for f in folders:
-            cam = read_frame_folder(f).camera
-            self._folders.setdefault(cam, []).append(Path(f))
-        self._next = {cam: 0 for cam in self._folders}
+            by_camera.setdefault(read_frame_folder(f).camera, []).append(Path(f))
+        self._cameras = {cam: FolderCamera(fs) for cam, fs in by_camera.items()}
         self._T = np.eye(4) if T_base_tool is None else np.asarray(T_base_tool, float)
         b = description.bin
         self._ws = workspace or WorkspaceLimits(
@@ -78,12 +65,10 @@ class FolderCell:
     def capture(self, camera: str) -> Frame:
         if camera not in self.camera_names:
             raise UnknownNameError("camera", camera, self.camera_names)
-        folders = self._folders.get(camera)
-        if not folders:
+        source = self._cameras.get(camera)
+        if source is None:
             raise CellError(f"no recorded frames of camera {camera!r}")
-        i = self._next[camera]
-        self._next[camera] = (i + 1) % len(folders)
-        frame = read_frame_folder(folders[i])
+        frame = source.next_frame()
         self._t += 1e-3
         return Frame(frame.camera, frame.rgb, frame.depth_m, frame.intrinsics, frame.T_base_camera, self._t,
                      frame.meta)

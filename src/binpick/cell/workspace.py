@@ -77,6 +77,30 @@ class WorkspaceLimits:
         )
 
 
+def interior_box(center_xy_m, size_xy_m, shrink_m: float, floor_z_m: float, top_z_m: float) -> Box:
+    """The box over a rectangle's inside (centre and ``(x, y)`` size, metres) shrunk by ``shrink_m`` on every
+    side, from ``floor_z_m`` up to ``top_z_m``."""
+    hx, hy = size_xy_m[0] / 2 - shrink_m, size_xy_m[1] / 2 - shrink_m
+    cx, cy = center_xy_m
+    return Box((cx - hx, cy - hy, floor_z_m), (cx + hx, cy + hy, top_z_m))
+
+
+def limits_over_regions(reach: Box, low_z_m: float,
+                        regions: tuple[tuple[str, tuple[float, float], tuple[float, float], float], ...],
+                        shrink_m: float, press_m: float = 0.0) -> WorkspaceLimits:
+    """Limits that let the tool low (below ``low_z_m``) only inside open boxes (a bin, a tray).
+
+    Args:
+        reach: where the tool may go at all.
+        low_z_m: the safe height (a little above the highest rim).
+        regions: ``(name, centre_xy_m, inner_size_xy_m, floor_z_m)`` of each box's inside.
+        shrink_m: how far the tool's centre stays from a wall (its footprint radius plus a gap).
+        press_m: how far below a floor a cup may be pressed (its bellows give).
+    """
+    return WorkspaceLimits(reach, low_z_m, tuple(
+        (name, interior_box(c, size, shrink_m, floor - press_m, low_z_m)) for name, c, size, floor in regions))
+
+
 def segment_points(p0_m: np.ndarray, p1_m: np.ndarray, step_m: float = 0.004) -> np.ndarray:
     """Points at most ``step_m`` apart along the segment p0 → p1, both ends included: (N,3)."""
     p0, p1 = np.asarray(p0_m, float), np.asarray(p1_m, float)

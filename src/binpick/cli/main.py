@@ -10,6 +10,7 @@ import typer
 from binpick.cli.bench import bench_app
 from binpick.cli.bins import bins_app
 from binpick.cli.calibrate import calibrate_app
+from binpick.cli.cell import cell_app
 from binpick.cli.demo import demo
 from binpick.cli.detect import detect
 from binpick.cli.eval import eval_app
@@ -37,6 +38,7 @@ app.add_typer(sim_app, name="sim")
 app.add_typer(bench_app, name="bench")
 app.add_typer(bins_app, name="bins")
 app.add_typer(calibrate_app, name="calibrate")
+app.add_typer(cell_app, name="cell")
 app.add_typer(export_app, name="export")
 app.add_typer(eval_app, name="eval")
 app.command("synth", help="Synthesise a training dataset from a photo folder.")(synth)

@@ -12,6 +12,7 @@ from typing import Annotated
 
 import typer
 
+from binpick.errors import ConfigError
 from binpick.cli.common import (PART_OPTION, ContaminationOpt, LightOpt, PartOpt, PartsOpt, SeedOpt,
                                 camera_models_config, cell_config, console, ensure_offscreen_gl, friendly_errors,
                                 results)
@@ -43,6 +44,8 @@ def serve(
     cell_overrides: Annotated[list[str] | None, typer.Option(
         "--cell", help="A cell.yaml, or a cell config field, e.g. --cell faults.slip_rate=0.05.")] = None,
     overrides: Annotated[list[str] | None, typer.Option("--set", help="Override a recipe config field.")] = None,
+    dry_run: Annotated[bool, typer.Option("--dry-run", help="With a hardware cell.yaml: drive the UR through a "
+                                                            "dry run that records what it would send.")] = False,
 ) -> None:
     """Serve a recipe's perception to a robot program; Ctrl-C stops."""
     ensure_offscreen_gl()
@@ -51,6 +54,12 @@ def serve(
     from binpick.service.sim_twin import Recording, sim_service
 
     check_exposure(host, token)  # before any work
+    hardware = _hardware_cell_file(cell_overrides)
+    if hardware is not None:
+        if sim:
+            raise ConfigError(f"{hardware} names hardware drivers; --sim serves the simulated cell instead")
+        return _serve_hardware(hardware, recipe, host, http_port, robot_port, token, run_dir, snapshots, keep,
+                               overrides, dry_run)
     args = {"recipe": recipe, "parts": parts, "part": part, "light": light, "seed": seed,
             "contamination": contamination, "cell": cell_overrides, "set": overrides}
     # --sim is the default: the simulated cell is the cell this command drives; a cell.yaml naming hardware
@@ -64,12 +73,53 @@ def serve(
                                                "robot_port": running.robot_port, "twin_port": running.twin_port})
     results.print(f"[bold]binpick serve[/]: recipe {recipe}; dashboard {running.url}/ ; robot socket "
                   f"{host}:{running.robot_port}; twin robot socket {host}:{running.twin_port}; records in {run_dir}")
+    _wait_for_signal()
+    running.stop()
+    results.print("stopped")
+
+
+def _hardware_cell_file(cell_overrides: list[str] | None) -> Path | None:
+    """The ``--cell`` file that names hardware drivers, if one does."""
+    from binpick.cell.cell_file import load_cell_file
+    from binpick.wiring.cell_yaml import is_cell_file
+    from binpick.wiring.hardware import is_hardware
+
+    files = [Path(o) for o in cell_overrides or [] if is_cell_file(o)]
+    hw = [f for f in files if is_hardware(load_cell_file(f))]
+    if hw and (len(files) > 1 or len(cell_overrides or []) > len(files)):
+        raise ConfigError(f"{hw[0]} names hardware drivers: give it as the only --cell (the other --cell values "
+                          "are settings of the simulated cell)")
+    return hw[0] if hw else None
+
+
+def _serve_hardware(cell_file: Path, recipe: str, host: str, http_port: int, robot_port: int, token: str | None,
+                    run_dir: Path | None, snapshots: bool, keep: int, overrides: list[str] | None,
+                    dry_run: bool) -> None:
+    from binpick.atomic_io import write_json_atomic
+    from binpick.service.hardware_service import hardware_service
+    from binpick.service.server import ServeOptions, start_service
+    from binpick.service.sim_twin import Recording
+
+    run_dir = run_dir or Path("runs") / datetime.now().strftime("serve-%Y%m%d-%H%M%S")
+    svc, _cell = hardware_service(recipe, cell_file, overrides, dry_run, recording=Recording(run_dir, snapshots, keep),
+                                  say=lambda m: console.print(f"[cyan]{m}"))
+    running = start_service(svc, ServeOptions(host, http_port, robot_port, 0, token))
+    write_json_atomic(run_dir / "serve.json", {"args": {"recipe": recipe, "cell_file": str(cell_file.resolve()),
+                                                        "dry_run": dry_run, "set": overrides},
+                                               "http": running.url, "robot_port": running.robot_port})
+    results.print(f"[bold]binpick serve[/]: recipe {recipe} on the hardware cell {cell_file}"
+                  f"{' (dry run)' if dry_run else ''}; dashboard {running.url}/ ; robot socket "
+                  f"{host}:{running.robot_port}; records in {run_dir}")
+    _wait_for_signal()
+    running.stop()
+    results.print("stopped")
+
+
+def _wait_for_signal() -> None:
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_a: stop.set())
     stop.wait()
-    running.stop()
-    results.print("stopped")
 
 
 def served_cell_config(args: dict):
@@ -96,7 +146,6 @@ def replay(
     """Re-run a recipe's perception on recorded cycles: did any candidate change, and how long it took."""
     ensure_offscreen_gl()
     from binpick.atomic_io import write_json_atomic
-    from binpick.errors import ConfigError
     from binpick.service.replay import replay_snapshots
     from binpick.service.sim_twin import replay_perception
     from binpick.service.snapshots import snapshot_folders
@@ -108,6 +157,9 @@ def replay(
         raise ConfigError(f"no serve.json in or above {snapshots}: replay takes the cell and the models from the run "
                           "folder that the service wrote")
     args = json.loads(serve_json.read_text())["args"]
+    if "cell_file" in args:
+        raise ConfigError(f"{serve_json} is a hardware cell's run: replay re-runs recorded cycles of the simulated "
+                          "twin only, for now")
     if recipe is not None:
         args["recipe"] = recipe
     cfg, overrides = served_cell_config(args)

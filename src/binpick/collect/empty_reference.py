@@ -12,6 +12,7 @@ On disk (one folder): ``<camera>.json`` (pose, intrinsics), ``<camera>_depth.npy
 from __future__ import annotations
 
 import json
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -57,7 +58,9 @@ def capture_empty_reference(cell: Cell, stager: Stager | None, cameras: Sequence
                 raise ConfigError(f"camera {cam!r} gives no depth: the empty-bin reference compares depth images")
             stack = np.stack([np.nan_to_num(f.depth_m, nan=0.0) for f in frames])
             valid = stack > 0
-            med = np.where(valid.any(0), np.nanmedian(np.where(valid, stack, np.nan), axis=0), 0.0)
+            with warnings.catch_warnings():  # pixels with no depth in any frame: 0, said by valid.any
+                warnings.simplefilter("ignore", RuntimeWarning)
+                med = np.where(valid.any(0), np.nanmedian(np.where(valid, stack, np.nan), axis=0), 0.0)
             out[cam] = EmptyReference(cam, np.nan_to_num(med).astype(np.float32), depth_intrinsics(frames[0]),
                                       frames[0].T_base_camera.copy(), frames[0].rgb.copy())
         return out

@@ -104,7 +104,8 @@ def start_service(svc: VisionService, opts: ServeOptions, twin_cell: Cell | None
     twin = None
     if twin_cell is not None:
         twin = LineServer(opts.host, opts.twin_port, twin_handler(twin_cell, svc.lock), opts.token, "twin").start()
-    app = create_app(svc, opts.token, opts.limits, None if twin_cell is None else _robot_status(twin_cell))
+    status_cell = twin_cell if twin_cell is not None else svc.cell
+    app = create_app(svc, opts.token, opts.limits, None if status_cell is None else _robot_status(status_cell))
     config = uvicorn.Config(app, host=opts.host, port=opts.http_port, log_level="warning", access_log=False,
                             lifespan="off", limit_concurrency=64, timeout_keep_alive=30)
     server = uvicorn.Server(config)

@@ -6,7 +6,7 @@ import numpy as np
 
 from binpick.cell.sim.config import BinConfig
 from binpick.cell.sim.config import ToolGeometry
-from binpick.cell.workspace import Box, WorkspaceLimits
+from binpick.cell.workspace import Box, WorkspaceLimits, limits_over_regions
 
 WALL_CLEARANCE_M = 0.03  # how far above the bin rim the tool may travel freely
 SIDE_CLEARANCE_M = 0.003  # gap kept between the cup's rim and a wall inside the bin
@@ -22,21 +22,11 @@ def cell_workspace(bin_cfg: BinConfig, tool: ToolGeometry) -> WorkspaceLimits:
     shrink = tool.footprint_radius_m + SIDE_CLEARANCE_M
     press = FLOOR_PRESS_M if tool.kind == "suction" else 0.0
     low_z = bin_cfg.wall_height_m + WALL_CLEARANCE_M
-    return WorkspaceLimits(
-        reach=Box((-0.30, -0.60, 0.0), (0.90, 0.80, 1.00)),
-        low_z_m=low_z,
-        low_zones=(
-            ("bin", _interior(bin_cfg.center_xy_m, bin_cfg.inner_size_m, shrink,
-                              bin_cfg.floor_thickness_m - press, low_z)),
-            ("tray", _interior(bin_cfg.tray_center_xy_m, bin_cfg.tray_inner_size_m, shrink, 0.01 - press, low_z)),
-        ),
-    )
-
-
-def _interior(center_xy, size_xy, shrink_m: float, floor_z: float, top_z: float) -> Box:
-    hx, hy = size_xy[0] / 2 - shrink_m, size_xy[1] / 2 - shrink_m
-    cx, cy = center_xy
-    return Box((cx - hx, cy - hy, floor_z), (cx + hx, cy + hy, top_z))
+    return limits_over_regions(
+        Box((-0.30, -0.60, 0.0), (0.90, 0.80, 1.00)), low_z,
+        (("bin", bin_cfg.center_xy_m, bin_cfg.inner_size_m, bin_cfg.floor_thickness_m),
+         ("tray", bin_cfg.tray_center_xy_m, bin_cfg.tray_inner_size_m, 0.01)),
+        shrink, press)
 
 
 def in_box_xy(p: np.ndarray, center_xy, size_xy) -> bool:
