@@ -81,6 +81,6 @@ def test_cell_check_cli_on_the_dry_run(tmp_path):
                                  str(tmp_path / "check.json")])
     assert r.exit_code == 0, r.output
     doc = json.loads((tmp_path / "check.json").read_text())
-    assert doc["passed"] and len(doc["checks"]) == 20
+    assert doc["passed"] and len(doc["checks"]) == 21
     r = CliRunner().invoke(app, ["cell", "check", "--cell", str(cell_file), "--no-motion"])
     assert r.exit_code == 2 and "binpick[ur]" in r.output  # without the dry run it needs ur_rtde

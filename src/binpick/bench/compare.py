@@ -33,6 +33,7 @@ from binpick.cell.sim.cell import SimCell
 from binpick.cell.sim.config import SimCellConfig
 from binpick.cell.sim.parts import load_part
 from binpick.errors import BinpickError, ConfigError
+from binpick.parallel import Scale, map_tasks
 from binpick.pipeline.cache import digest, recorded_steps
 from binpick.recipes.registry import JAW_PARTS, RECIPES, get_recipe
 from binpick.wiring.camera_models import CameraModelsConfig, with_camera_models
@@ -196,12 +197,49 @@ def _onboarding_s(steps: list[dict], wall_s: float) -> float | None:
     return float(sum(s["build_s"] for s in own))
 
 
+@dataclass(frozen=True)
+class EpisodeJob:
+    """One bin of one recipe: a task for :func:`run_episode_job` (its seed is the bin's own)."""
+
+    recipe: str
+    recipe_config: object
+    cell_config: SimCellConfig
+    bin: BinSpec
+
+
+_MODELS: dict[str, object] = {}  # per process: models onboarded (or loaded from the cache) by key
+
+
+def _models_key(name: str, rcfg: object, cell_cfg: SimCellConfig, parts: tuple[str, ...]) -> str:
+    return digest({"recipe": name, "config": repr(rcfg), "cell": cell_cfg.to_dict(), "parts": list(parts)})
+
+
+def run_episode_job(job: EpisodeJob) -> dict:
+    """Run one bin of the comparison (here, or in a Ray worker): the recipe's models from the cache (once per
+    process), one pipeline run scored by the recipe's observers; the episode's record."""
+    entry = get_recipe(job.recipe)
+    b = job.bin
+    key = _models_key(job.recipe, job.recipe_config, job.cell_config, b.parts)
+    if key not in _MODELS:
+        _MODELS[key] = entry.onboard(sim_workcell(job.cell_config), job.recipe_config, b.parts)
+    models = _MODELS[key]
+    eps = run_bins(lambda _s, c=job.cell_config: SimCell(c), [b.seed],
+                   lambda cell, m=models: entry.build(cell, m, job.recipe_config),
+                   lambda cell, m=models: scorers_for(job.recipe, cell, m, job.recipe_config), progress=False)
+    for e in eps:
+        e.update(group=b.group, parts_spec=list(b.parts), light=b.light)
+    return eps[0]
+
+
 def run_compare(cfg: CompareConfig, out_dir: Path, say: Say = lambda _m: None,
-                on_cell: Callable[[dict], None] = lambda _r: None, resume: Mapping | None = None) -> dict:
+                on_cell: Callable[[dict], None] = lambda _r: None, resume: Mapping | None = None,
+                scale: Scale = Scale()) -> dict:
     """Run every recipe of ``cfg`` on every bin its tool can pick; returns the JSON record.
 
     ``out_dir`` receives the random meshes. ``on_cell`` gets the partial record after each recipe ×
-    group; ``resume`` (such a record, of the same config) skips what it already holds.
+    group; ``resume`` (such a record, of the same config) skips what it already holds. Each recipe is
+    onboarded here, once per part set; its bins are tasks spread over ``scale`` (the same results for any
+    number of workers: each bin has its own seed).
     """
     t_start = time.perf_counter()
     for part in cfg.parts:  # a bad mesh or name fails here, in one line, before any bin is run
@@ -233,12 +271,11 @@ def run_compare(cfg: CompareConfig, out_dir: Path, say: Say = lambda _m: None,
         models_of: dict[tuple[str, ...], object] = {}
         onboard_time: dict[tuple[str, ...], float | None] = {}
         onboarding = dict(record["onboarding"].get(name, {}))
-        for group in groups:
+        jobs: list[EpisodeJob] = []
+        for group in groups:  # onboard here, once per part set; the bins themselves are tasks
             if group in results:
                 continue
-            group_bins = [b for b in bins if b.group == group]
-            episodes: list[dict] = []
-            for b in group_bins:
+            for b in (b for b in bins if b.group == group):
                 base = recipe_cell_config(SimCellConfig(parts=b.parts, n_parts=cfg.n_parts, seed=b.seed,
                                                         light=b.light, contamination=cfg.contamination),
                                           entry.needs.tool_kind, entry.needs.overhead_depth_px)
@@ -257,23 +294,24 @@ def run_compare(cfg: CompareConfig, out_dir: Path, say: Say = lambda _m: None,
                         models_of[b.parts] = e
                     wall = time.perf_counter() - t0
                     if not isinstance(models_of[b.parts], BinpickError):
+                        _MODELS[_models_key(name, rcfg, cell_cfg, b.parts)] = models_of[b.parts]
                         onboard_time[b.parts] = _onboarding_s(steps, wall)
                         onboarding["+".join(Path(p).stem for p in b.parts)] = {
                             "onboarding_s": onboard_time[b.parts], "wall_s_now": round(wall, 3),
                             "cached": all(s["cached"] for s in steps)}
-                models = models_of[b.parts]
-                if isinstance(models, BinpickError):
+                if isinstance(models_of[b.parts], BinpickError):
                     record["skipped"].setdefault(name, {})[f"{group}:{'+'.join(Path(p).stem for p in b.parts)}"] = \
-                        str(models)
+                        str(models_of[b.parts])
                     continue
-                say(f"{name} · group {group} · {'+'.join(Path(p).stem for p in b.parts)} · seed {b.seed} "
-                    f"({b.light} light)")
-                eps = run_bins(lambda _s, c=cell_cfg: SimCell(c), [b.seed],
-                               lambda cell, m=models: entry.build(cell, m, rcfg),
-                               lambda cell, m=models: scorers_for(name, cell, m, rcfg))
-                for e in eps:
-                    e.update(group=group, parts_spec=list(b.parts), light=b.light)
-                episodes.extend(eps)
+                jobs.append(EpisodeJob(name, rcfg, cell_cfg, b))
+        say(f"{name}: {len(jobs)} bins on {scale.workers if scale.ray_address is None else 'the Ray cluster'}"
+            f"{'' if scale.ray_address else ' worker(s)'}")
+        eps = map_tasks(run_episode_job, jobs, scale,
+                        on_done=lambda i, n, name=name: say(f"{name}: {i}/{n} bins done"))
+        for group in groups:
+            if group in results:
+                continue
+            episodes = [e for e in eps if e["group"] == group]
             if not episodes:
                 continue
             sets = {tuple(e["parts_spec"]) for e in episodes}

@@ -56,11 +56,13 @@ def flat_record(record: AttemptRecord, seed: int | None = None) -> dict:
 
 
 def run_bins(make_cell: Callable[[int], SimCell], seeds: Sequence[int], build: BuildPipeline,
-             observers: MakeObservers = lambda _c: ()) -> list[dict]:
-    """One pipeline run per seeded bin, with a progress bar; per episode the run and its truth outcome."""
+             observers: MakeObservers = lambda _c: (), progress: bool = True) -> list[dict]:
+    """One pipeline run per seeded bin, with a progress bar (unless ``progress`` is False); per episode the
+    run and its truth outcome."""
     episodes = []
     with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
-                  TextColumn("{task.fields[info]}"), TimeElapsedColumn(), console=Console(stderr=True)) as bar:
+                  TextColumn("{task.fields[info]}"), TimeElapsedColumn(), console=Console(stderr=True),
+                  disable=not progress) as bar:
         for seed in seeds:
             task = bar.add_task(f"seed {seed}: settling bin", total=None, info="")
             t0 = time.perf_counter()

@@ -61,6 +61,9 @@ def read_intrinsics(path: str | os.PathLike) -> CameraIntrinsics:
         dist = np.zeros(5) if dist_node.empty() else np.ravel(dist_node.mat()).astype(float)
         w, h = fs.getNode("image_width"), fs.getNode("image_height")
         size = (int(w.real()), int(h.real())) if not (w.empty() or h.empty()) else None
+    except (cv2.error, SystemError, ValueError, TypeError, OverflowError) as e:
+        raise CalibrationError(f"camera file {path} is malformed ({str(e).strip().splitlines()[-1][:120]}); "
+                               f"{_MAKE_INTR}", step="calibrate_camera") from None
     finally:
         fs.release()
     if K is None or np.shape(K) != (3, 3):
@@ -127,6 +130,9 @@ def read_pose(path: str | os.PathLike, key: str | None = None) -> np.ndarray:
                 node = fs.getNode(k)
                 if not node.empty():
                     return _check_rigid(node.mat(), path)
+        except (cv2.error, SystemError, ValueError, TypeError) as e:
+            raise CalibrationError(f"pose file {path} is malformed ({str(e).strip().splitlines()[-1][:120]}); "
+                                   f"{_MAKE_POSE}") from None
         finally:
             fs.release()
         raise CalibrationError(f"pose file {path} has none of the keys {', '.join([key] if key else POSE_KEYS)}; "

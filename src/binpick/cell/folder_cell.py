@@ -138,5 +138,8 @@ class FolderCell:
     def home(self) -> None:
         """The standing robot is at home already."""
 
+    def recover(self) -> None:
+        """A standing robot has nothing to recover."""
+
     def time_s(self) -> float:
         return self._t

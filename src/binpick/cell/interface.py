@@ -158,6 +158,12 @@ class Cell(Protocol):
         """Move to the home pose, clear of the overhead camera's view."""
         ...
 
+    def recover(self) -> None:
+        """After a protective stop (a move raised ProtectiveStopError, and every move raises it until this):
+        clear the stop, switch suction off (or open the jaws) and home. Without a stop: the same, minus
+        the clearing."""
+        ...
+
     def time_s(self) -> float:
         """Cell clock, seconds."""
         ...

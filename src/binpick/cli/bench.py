@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from binpick.cli.common import console, ensure_offscreen_gl, friendly_errors, results
+from binpick.cli.common import SeedOpt, console, ensure_offscreen_gl, friendly_errors, percent, results
 
 bench_app = typer.Typer(help="Benchmarks that write measured numbers to JSON.", no_args_is_help=True)
 
@@ -235,6 +235,10 @@ def compare(
     overrides: Annotated[list[str] | None, typer.Option(
         "--set", help="Override a bench config field, e.g. --set n_parts=10 or --set bins_per_part=2.")] = None,
     cell_file: CellFileOpt = None,
+    workers: Annotated[int, typer.Option("--workers", help="Run the bins on a local Ray cluster of this many "
+                                                           "workers (1: serially, no Ray).")] = 1,
+    ray_address: Annotated[str | None, typer.Option("--ray-address", help="Join an existing Ray cluster (e.g. "
+                                                                          "auto, or ray://head:10001).")] = None,
 ) -> None:
     """Every recipe on the same bins (built-in suction parts alone and mixed, random mesh parts, jaw parts),
     under strong, weak and mixed light with contamination: success, clearance, picks per cell hour,
@@ -247,7 +251,9 @@ def compare(
     from binpick.bench.compare import CompareConfig, run_compare
     from binpick.bench.compare_tables import markdown_tables, write_bench_report
     from binpick.config_override import apply_overrides
+    from binpick.parallel import Scale
 
+    scale = Scale(workers, ray_address)
     cfg = CompareConfig.quick() if quick else CompareConfig()
     cfg = dataclasses.replace(cfg, parts=tuple(part or ()), recipes=tuple(recipe or ()),
                               recipe_overrides=tuple(recipe_set or ()))
@@ -260,12 +266,54 @@ def compare(
         except (OSError, ValueError) as e:
             console.print(f"[yellow]{partial} is unreadable ({e}); starting afresh")
     result = run_compare(cfg, json_out.parent, lambda m: console.print(f"[cyan]{m}"),
-                         on_cell=lambda r: write_json_atomic(partial, r), resume=resume)
+                         on_cell=lambda r: write_json_atomic(partial, r), resume=resume, scale=scale)
     write_json_atomic(json_out, result)
     partial.unlink(missing_ok=True)
     md, page = write_bench_report(result, json_out.parent, json_out.stem)
     results.print(markdown_tables(result))
     results.print(f"{result['seconds']:.0f} s → {json_out}, {md}, {page}")
+
+
+@bench_app.command("soak")
+@friendly_errors
+def soak(
+    json_out: Annotated[Path, typer.Option("--json", help="Where to write the results.")],
+    picks: Annotated[int, typer.Option("--picks", help="Picks to run; the bin is refilled when a run ends.")] = 1000,
+    recipe: Annotated[str, typer.Option("--recipe", help="The suction recipe that picks.")] = "binpick",
+    faults: Annotated[str, typer.Option("--faults", help="default, none, or key=value,... of the cell's faults, "
+                                                         "e.g. slip_rate=0.05,bump_every_picks=20.")] = "default",
+    n_parts: Annotated[int, typer.Option("--parts", help="Parts per bin.")] = 12,
+    seed: SeedOpt = 0,
+    via: Annotated[str, typer.Option("--via", help="loop: the pick loop in this process; serve: through serve "
+                                                   "--sim's sockets, the reference robot client as the "
+                                                   "program.")] = "loop",
+) -> None:
+    """Continuous picking under injected faults: detection, recovery, parts, memory and descriptors."""
+    ensure_offscreen_gl()
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from binpick.atomic_io import write_json_atomic
+    from binpick.bench.soak import SoakConfig, parse_faults, run_soak
+    from binpick.bench.soak_service import run_service_soak
+    from binpick.errors import UnknownNameError
+
+    runners = {"loop": run_soak, "serve": run_service_soak}
+    if via not in runners:
+        raise UnknownNameError("soak driver (--via)", via, runners)
+    run_soak = runners[via]
+    cfg = SoakConfig(picks=picks, recipe=recipe, faults=parse_faults(faults), n_parts=n_parts, seed=seed)
+    with Progress(TextColumn("[bold]soak"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  console=console) as bar:
+        task = bar.add_task("soak", total=picks)
+        doc = run_soak(cfg, lambda m: console.print(f"[cyan]{m}"), lambda d, _n: bar.update(task, completed=d))
+    write_json_atomic(json_out, doc)
+    t = doc["faults_total"]
+    results.print(f"[bold]soak[/] {recipe}: {doc['picked']}/{doc['picks']} picked "
+                  f"({percent(doc['success_rate'])}"
+                  + (f"; {percent(doc['success_rate_unruined'])} of picks the faults did not ruin"
+                     if "success_rate_unruined" in doc else "") + f"), {doc['crashes']} crashes; faults {t['injected']} injected, {t['detected']} "
+                  f"detected, {t['recovered']} recovered; parts {doc['parts']}; RSS growth "
+                  f"{doc['rss_growth_mb']} MB, fds {doc['fds_start']} → {doc['fds_end']} → {json_out}")
 
 
 @bench_app.command("serve")

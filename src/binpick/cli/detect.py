@@ -78,6 +78,13 @@ def detect(
                 entry_out["overlay"] = str(write_overlay(Path(out) / f"{pair.rgb.stem}.overlay.png",
                                                          overlay(frame, candidates, records)))
             images.append(entry_out)
+    if not images and skipped:  # nothing to report: the input itself is bad
+        from binpick.errors import ImageError
+
+        first = skipped[0]
+        why = first["reason"] if Path(first["file"]).name in first["reason"] else \
+            f"{Path(first['file']).name}: {first['reason']}"
+        raise ImageError(f"no image could be read ({len(skipped)} skipped); {why}")
     n_cand = sum(len(im["candidates"]) for im in images)
     write_json_atomic(json_out, {"recipe": recipe, "camera": str(camera), "pose": None if pose is None else str(pose),
                                  "images": images, "skipped": skipped,

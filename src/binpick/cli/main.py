@@ -15,7 +15,7 @@ from binpick.cli.demo import demo
 from binpick.cli.detect import detect
 from binpick.cli.eval import eval_app
 from binpick.cli.photos import photos
-from binpick.cli.run import run
+from binpick.cli.run import onboard, run
 from binpick.cli.serve import replay, serve, stats
 from binpick.cli.sim import sim_app
 from binpick.cli.synth import export_app, synth
@@ -44,6 +44,7 @@ app.add_typer(eval_app, name="eval")
 app.command("synth", help="Synthesise a training dataset from a photo folder.")(synth)
 app.command("demo", help="The main job: pick a 12-part bin in the cell and print a summary.")(demo)
 app.command("run", help="Run a vision recipe on a fresh bin in the cell (onboards the part if needed).")(run)
+app.command("onboard", help="Onboard a recipe for the parts (collect, synthesise, train; cached), pick later.")(onboard)
 app.command("detect", help="Find pick candidates in image files (colour, depth, camera calibration).")(detect)
 app.command("serve", help="The vision service: robot socket, HTTP API, dashboard; the simulated cell as a twin.")(serve)
 app.command("replay", help="Re-run a recipe's perception on recorded service cycles (regression test).")(replay)

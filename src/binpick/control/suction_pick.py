@@ -14,7 +14,7 @@ import numpy as np
 
 from binpick.cell.interface import Cell
 from binpick.cell.workspace import segment_points
-from binpick.errors import CellError
+from binpick.errors import CellError, ProtectiveStopError
 from binpick.geometry.transforms import R_TOOL_DOWN, R_align_z, make_T
 
 
@@ -46,7 +46,8 @@ class PickPlan:
 @dataclass(frozen=True)
 class PickOutcome:
     success: bool
-    reason: str  # "picked", "no_seal", "dropped_during_lift", "dropped_in_transport", "motion_failed: …"
+    reason: str  # "picked", "no_seal", "dropped_during_lift", "dropped_in_transport", "motion_failed: …",
+    # "protective_stop: …" (the robot was recovered and homed)
     sim_s: float
 
 
@@ -138,6 +139,12 @@ def execute_suction_pick(cell: Cell, plan: PickPlan, cfg: SuctionPickConfig) -> 
         cell.set_suction(False)
         cell.wait(cfg.release_wait_s)
         return done(True, "picked")
+    except ProtectiveStopError as e:  # the robot holds until recovered: clear the stop, suction off, home
+        try:
+            cell.recover()
+        except CellError as again:
+            return done(False, f"protective_stop: {e}; recovery failed: {again}")
+        return done(False, f"protective_stop: {e}")
     except CellError as e:
         cell.set_suction(False)
         _recover(cell, cfg)

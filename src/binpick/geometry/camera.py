@@ -39,6 +39,9 @@ def _check_dist(dist: Sequence[float], name: str = "dist") -> Dist5:
     return tuple(float(v) for v in d)  # type: ignore[return-value]
 
 
+MAX_SIDE_PX = 65536  # no camera delivers more pixels a side
+
+
 @dataclass(frozen=True)
 class CameraIntrinsics:
     """Intrinsics of a pinhole camera with OpenCV distortion.
@@ -61,8 +64,8 @@ class CameraIntrinsics:
     def __post_init__(self) -> None:
         for name in ("width", "height"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not float(v).is_integer() or int(v) <= 0:
-                raise ValueError(f"{name} must be a positive integer number of pixels, got {v!r}")
+            if isinstance(v, bool) or not float(v).is_integer() or not 0 < int(v) <= MAX_SIDE_PX:
+                raise ValueError(f"{name} must be a whole number of pixels in 1..{MAX_SIDE_PX}, got {v!r}")
             object.__setattr__(self, name, int(v))
         for name in ("fx", "fy", "cx", "cy"):
             v = float(getattr(self, name))

@@ -66,8 +66,16 @@ def read_model_info(model_dir: Path) -> dict[str, Any]:
         info = json.loads(path.read_text())
     except (OSError, ValueError):
         raise DatasetError(f"{path} is unreadable: train the model again") from None
-    if info.get("format") != FORMAT:
+    if not isinstance(info, dict) or info.get("format") != FORMAT:
         raise DatasetError(f"{path} is not a binpick model ({FORMAT}): train the model again")
+    shape = info.get("input_shape")
+    problems = [k for k, ok in (("name", isinstance(info.get("name"), str)),
+                                ("kwargs", isinstance(info.get("kwargs"), dict)),
+                                ("input_shape", shape is None or (isinstance(shape, list) and len(shape) == 3 and all(
+                                    isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in shape))))
+                if not ok]
+    if problems:
+        raise DatasetError(f"{path} has a malformed {problems[0]}: train the model again")
     return info
 
 
@@ -81,8 +89,22 @@ def load_model(model_dir: Path) -> nn.Module:
     weights = Path(model_dir) / WEIGHTS
     if not weights.is_file():
         raise DatasetError(f"{model_dir} has {INFO} but no {WEIGHTS}: train the model again")
-    model = build_model(info["name"], **info["kwargs"])
-    model.load_state_dict(st_load(weights.read_bytes()), strict=True)
+    try:
+        model = build_model(info["name"], **info["kwargs"])
+    except (KeyError, TypeError, ValueError, AttributeError) as e:
+        raise DatasetError(f"{model_dir}/{INFO} does not describe a model binpick can build ({type(e).__name__}: "
+                           f"{str(e).splitlines()[0][:120] if str(e) else ''}); train the model again") from None
+    try:
+        state = st_load(weights.read_bytes())
+    except Exception as e:  # noqa: BLE001 — safetensors raises its own error types on a damaged file
+        raise DatasetError(f"{weights} is not a readable safetensors file ({type(e).__name__}); train the model "
+                           "again") from None
+    try:
+        model.load_state_dict(state, strict=True)
+    except (RuntimeError, KeyError, ValueError) as e:
+        first = str(e).strip().splitlines()
+        raise DatasetError(f"{weights} does not fit the model of {INFO} ({first[0][:160] if first else ''}); the "
+                           "folder mixes two models: train it again") from None
     return model.eval()
 
 

@@ -116,8 +116,8 @@ def read_depth(path: Path, depth_scale: float | None) -> tuple[np.ndarray | None
     if path.suffix.lower() == ".npy":
         try:
             d = np.load(path, allow_pickle=False)
-        except (OSError, ValueError) as e:
-            return None, f"not a readable .npy array ({str(e).splitlines()[0]})"
+        except (OSError, ValueError, EOFError) as e:
+            return None, f"not a readable .npy array ({(str(e).splitlines() or ['empty file'])[0]})"
         if d.ndim == 3 and d.shape[2] == 1:
             d = d[..., 0]
         if d.ndim != 2 or not np.issubdtype(d.dtype, np.number):

@@ -17,12 +17,13 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 
 from binpick.cell.interface import Cell
-from binpick.errors import CellError
+from binpick.errors import CellError, ProtectiveStopError
 from binpick.pipeline.avoid import AvoidConfig, AvoidList
 from binpick.pipeline.candidate import Candidate
 from binpick.pipeline.observer import Observer
 from binpick.pipeline.pipeline import LoopConfig, Pipeline
-from binpick.pipeline.record import AttemptRecord, PipelineRun, StopReason
+from binpick.pipeline.frame_guard import FrameGuard
+from binpick.pipeline.record import AttemptRecord, PipelineRun, RunEvent, StopReason
 from binpick.pipeline.stages import Rejection, StageContext
 
 __all__ = ["run_pipeline", "ordered_candidates", "Streaks", "stop_decision"]
@@ -138,11 +139,19 @@ def run_pipeline(cell: Cell, pipeline: Pipeline, observers: Sequence[Observer] =
 
 class _Loop:
     def __init__(self, cell: Cell, pipeline: Pipeline, observers: Sequence[Observer], say: Say) -> None:
-        self.cell, self.p, self.observers, self.say = cell, pipeline, tuple(observers), say
+        self.p, self.observers, self.say = pipeline, tuple(observers), say
         self.cfg = pipeline.loop
-        self.ctx = StageContext(cell, AvoidList(self.cfg.avoid))
+        self.events: list[RunEvent] = []
+        if isinstance(cell, FrameGuard):  # the caller's guard, remembering frames across runs
+            cell.on_event = self.events.append
+            self.cell: Cell = cell
+        else:
+            self.cell = FrameGuard(cell, self.events.append, self.cfg.stale_frame_retries) if self.cfg.check_frames \
+                else cell
+        self.ctx = StageContext(self.cell, AvoidList(self.cfg.avoid))
         self.records: list[AttemptRecord] = []
         self.clock = _Clock(cell)
+        self.t0_s = cell.time_s()
         self.capture_failures = 0
         self.recoveries = 0
         self.empty_why = "not checked"
@@ -157,7 +166,10 @@ class _Loop:
             if self._attempts() >= self.cfg.max_attempts:
                 stop, detail, cycle = "attempt_limit", f"{self.cfg.max_attempts} picks were run", cycle - 1
                 break
-            outcome = self._cycle(cycle)
+            try:
+                outcome = self._cycle(cycle)
+            except ProtectiveStopError as e:  # a move outside a pick (homing for a look, a recovery) stopped
+                outcome = self._after_protective_stop(cycle, e)
             streaks = streaks.after(outcome)
             decision = stop_decision(outcome, streaks, self.cfg, self.p.empty is not None, self.empty_why)
             if decision is not None:
@@ -166,7 +178,7 @@ class _Loop:
         self._go_home()
         sim, wall = self.clock.total()
         run = PipelineRun(tuple(self.records), stop, detail, cycle, self.capture_failures, sim, wall,
-                          self.recoveries)
+                          self.recoveries, tuple(self.events), self.t0_s)
         for o in self.observers:
             o.on_stop(run)
         return run
@@ -189,10 +201,14 @@ class _Loop:
         frames: tuple = ()
         for _look in range(self.cfg.looks_per_cycle):
             self.ctx.sensing(True)
+            self.events.append(RunEvent("look", self.cell.time_s()))
             try:
                 perception = self.p.sense.sense(self.ctx)
+            except ProtectiveStopError:
+                raise
             except CellError as e:
                 self.capture_failures += 1
+                self.events.append(RunEvent("capture_failed", self.cell.time_s(), str(e)))
                 log.warning("cycle %d: capture failed: %s", cycle, e)
                 return "capture_failed"
             finally:
@@ -238,6 +254,8 @@ class _Loop:
             return False
         try:
             done = self.p.recover.recover(frames, self.ctx)
+        except ProtectiveStopError:
+            raise
         except CellError as e:
             log.warning("cycle %d: recovery %s failed: %s", cycle, self.p.recover.name, e)
             return False
@@ -278,7 +296,8 @@ class _Loop:
         sim, wall = self.clock.lap()
         attempt = self._attempts() + 1 if executed else None
         record = AttemptRecord(len(self.records) + 1, cycle, executed, attempt, success, reason, stage,
-                               latest.summary(), tries, sim, wall, self.ctx.take_metrics(), scores)
+                               latest.summary(), tries, sim, wall, self.ctx.take_metrics(), scores,
+                               self.cell.time_s())
         for o in self.observers:
             extra = o.on_record(record)
             if extra:
@@ -302,12 +321,32 @@ class _Loop:
             return False, "no empty-bin reference to compare with"
         try:
             return self.p.empty.is_empty(self.ctx)
+        except ProtectiveStopError:
+            raise
         except CellError as e:
             self.capture_failures += 1
+            self.events.append(RunEvent("capture_failed", self.cell.time_s(), f"empty-bin check: {e}"))
             return False, f"the empty-bin check could not capture: {e}"
+
+    def _after_protective_stop(self, cycle: int, e: ProtectiveStopError) -> str:
+        """Recover the robot (clear the stop, tool off, home); the cycle's outcome."""
+        try:
+            self.cell.recover()
+        except CellError as again:
+            self.events.append(RunEvent("protective_stop", self.cell.time_s(), f"{e}; recovery failed: {again}"))
+            log.warning("cycle %d: protective stop, and recovery failed: %s", cycle, again)
+            return "capture_failed"  # counts towards the capture-failure stop: the cell is out of service
+        self.events.append(RunEvent("protective_stop", self.cell.time_s(), f"recovered: {e}"))
+        log.warning("cycle %d: protective stop outside a pick; recovered and homed: %s", cycle, e)
+        return "recovered"
 
     def _go_home(self) -> None:
         try:
             self.cell.home()
+        except ProtectiveStopError:
+            try:
+                self.cell.recover()
+            except CellError as e:
+                log.warning("could not recover the arm after the run: %s", e)
         except CellError as e:  # the run's results stand; the next run starts by homing again
             log.warning("could not move the arm home after the run: %s", e)

@@ -33,6 +33,9 @@ class LoopConfig:
         max_cycles: a hard bound on the run's length.
         avoid: how failed spots are remembered.
         max_recoveries: at most this many recoveries (:class:`~binpick.pipeline.stages.Recover`) per run.
+        check_frames: drop frames with a stale band (rows repeated from the previous capture) and capture
+            again (:class:`~binpick.pipeline.frame_guard.FrameGuard`).
+        stale_frame_retries: captures again at most this often before the capture counts as failed.
     """
 
     max_attempts: int = 200
@@ -46,8 +49,12 @@ class LoopConfig:
     max_cycles: int = 2000
     avoid: AvoidConfig = field(default_factory=AvoidConfig)
     max_recoveries: int = 8
+    check_frames: bool = True
+    stale_frame_retries: int = 2
 
     def __post_init__(self) -> None:
+        if self.stale_frame_retries < 0:
+            raise ConfigError(f"loop.stale_frame_retries must be >= 0, got {self.stale_frame_retries}")
         if self.max_recoveries < 0:
             raise ConfigError(f"loop.max_recoveries must be >= 0, got {self.max_recoveries}")
         for name in ("max_attempts", "max_idle_cycles", "max_blind_cycles", "max_capture_failures",

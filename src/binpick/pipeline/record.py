@@ -8,7 +8,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Literal
 
-__all__ = ["AttemptRecord", "PipelineRun", "STOP_REASONS", "reason_kind", "flat_metrics"]
+__all__ = ["AttemptRecord", "PipelineRun", "RunEvent", "STOP_REASONS", "reason_kind", "flat_metrics"]
 
 STOP_REASONS = ("bin_empty", "nothing_pickable", "capture_failed", "attempt_limit")
 StopReason = Literal["bin_empty", "nothing_pickable", "capture_failed", "attempt_limit"]
@@ -17,6 +17,16 @@ StopReason = Literal["bin_empty", "nothing_pickable", "capture_failed", "attempt
 def reason_kind(reason: str) -> str:
     """``"no_seal"`` of ``"no_seal"``, ``"motion_failed: …"`` → ``"motion_failed"``."""
     return reason.split(":", 1)[0].split(" after ")[0].strip()
+
+
+@dataclass(frozen=True)
+class RunEvent:
+    """Something the run detected and handled between picks: ``kind`` (``look``, ``capture_failed``,
+    ``stale_frame``, …), the cell time it happened, and a one-line detail."""
+
+    kind: str
+    t_s: float
+    detail: str = ""
 
 
 @dataclass(frozen=True)
@@ -36,6 +46,7 @@ class AttemptRecord:
         sim_s, wall_s: cell and wall time since the previous record (or the run's start).
         metrics: per stage, what it measured (e.g. ``{"stereo_servo": {"iterations": 2}}``).
         scores: what observers scored from outside (ground truth in a bench); empty in a real cell.
+        t_s: the cell time at the record's end (its start is the previous record's end, or the run's start).
     """
 
     index: int
@@ -51,6 +62,7 @@ class AttemptRecord:
     wall_s: float
     metrics: Mapping[str, Mapping[str, object]] = field(default_factory=dict)
     scores: Mapping[str, object] = field(default_factory=dict)
+    t_s: float = 0.0
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -85,6 +97,8 @@ class PipelineRun:
         capture_failures: captures that raised.
         sim_s, wall_s: the whole run's cell and wall time.
         recoveries: recoveries run (a press on a part nothing could be picked from).
+        events: what the loop detected and handled besides picks (:class:`RunEvent`), in order.
+        t0_s: the cell time at the run's start.
     """
 
     records: tuple[AttemptRecord, ...]
@@ -95,6 +109,8 @@ class PipelineRun:
     sim_s: float
     wall_s: float
     recoveries: int = 0
+    events: tuple[RunEvent, ...] = ()
+    t0_s: float = 0.0
 
     @property
     def attempts(self) -> int:
@@ -121,6 +137,7 @@ class PipelineRun:
         return {"attempts": self.attempts, "picked": self.picked, "success_rate": self.success_rate,
                 "stop_reason": self.stop_reason, "stop_detail": self.stop_detail, "cycles": self.cycles,
                 "capture_failures": self.capture_failures, "recoveries": self.recoveries,
+                "events": dict(Counter(e.kind for e in self.events)),
                 "sim_s": self.sim_s, "wall_s": self.wall_s,
                 "sim_s_per_pick": self.sim_s / per, "wall_s_per_pick": self.wall_s / per,
                 "failure_reasons": self.failure_reasons(), "rejection_reasons": self.rejection_reasons()}

@@ -26,7 +26,8 @@ Say = Callable[[str], None]
 def onboard_empty_reference(work: Workcell, say: Say = lambda _m: None, root: Path | None = None) -> Path | None:
     """The folder of the empty bin's reference depth images (cached per cell description), or None when the
     cell has no fixed depth camera. With a stager the parts are taken out for the shots; on a real cell the
-    bin must be empty the first time this runs."""
+    bin must be empty the first time this runs. Recipes onboard it first, on the cell as it was made, so
+    that it is the same whichever of their other steps were cached (a resumed onboarding ends the same)."""
     if not depth_cameras(work.cell):
         say("the cell has no fixed depth camera: the pick loop will decide that the bin is empty from "
             "perception alone")

@@ -166,10 +166,11 @@ def onboard_pose_hierarchy(work: Workcell, cfg: PoseHierarchyOnboardingConfig, p
             "train_seconds": {"hog": metrics["detector"]["train_seconds"],
                               **{k: metrics[k]["train_seconds"] for k in CNN_KINDS}}})
 
+    empty = onboard_empty_reference(work, say, root) if empty_reference else None  # first: on the fresh cell
     folder = cached_step(SCOPE, "models", pose_hierarchy_key(work, parts, cfg), build, say, root,
                          verify=("detector.json", "normal/*", "position/*", "occlusion/*", "done.json"),
                          what=f"pose-hierarchy models of {Path(part).name}")
-    return PoseHierarchyModels(folder, onboard_empty_reference(work, say, root) if empty_reference else None)
+    return PoseHierarchyModels(folder, empty)
 
 
 def _detector(models: PoseHierarchyModels, work: Workcell, cfg: PoseHierarchyOnboardingConfig, say: Say) -> None:

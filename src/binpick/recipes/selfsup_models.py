@@ -160,6 +160,7 @@ def onboard_selfsup(work: Workcell, cfg: SelfSupOnboardingConfig, parts: tuple[s
             "attempts": {k: attempts[k] for k in ("attempts", "n_samples", "successes", "skipped")},
             "train_seconds": {"segmenter": seg.get("train_seconds"), "grasp": grasp.get("train_seconds")}})
 
+    empty = onboard_empty_reference(work, say, root) if empty_reference else None  # first: on the fresh cell
     folder = cached_step(SCOPE, "models", selfsup_key(work, parts, cfg), build, say, root,
                          verify=("segmenter/*", "grasp/*", "*.json"), what=f"selfsup-grasp models of {names}")
-    return SelfSupModels(folder, onboard_empty_reference(work, say, root) if empty_reference else None)
+    return SelfSupModels(folder, empty)

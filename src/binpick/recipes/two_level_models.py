@@ -123,6 +123,7 @@ def onboard(work: Workcell, cfg: OnboardingConfig, parts: tuple[str, ...], say: 
     Table 1 compares A–D); the segmenter always uses ``cfg.variant``.
     """
     names = ", ".join(Path(p).name for p in parts)
+    empty = onboard_empty_reference(work, say, root) if empty_reference else None  # first: on the fresh cell
     session = cached_step(SCOPE, "session", _session_key(work, cfg, parts),
                           lambda d: _session(d, work, cfg, parts, say), say, root, verify=("*.yaml",),
                           what=f"photo session of {names}")
@@ -137,7 +138,6 @@ def onboard(work: Workcell, cfg: OnboardingConfig, parts: tuple[str, ...], say: 
             lambda d, level=level, kind=kind, variant=variant, n=n: _train(d, photos, session, level, kind, variant,
                                                                            n, cfg, workers, say),
             say, root, verify=("model/*",), what=f"{kind} ({variant}) of {names}") / "model"
-    empty = onboard_empty_reference(work, say, root) if empty_reference else None
     return ModelSet(session, photos, out["locator"], out["segmenter"], session / "overhead.yaml",
                     session / "wrist_left.yaml", empty)
 

@@ -81,6 +81,7 @@ def onboard_unet(work: Workcell, cfg: UNetOnboardingConfig, parts: tuple[str, ..
         say(f"training the U-Net ({cfg.train.epochs} epochs at {cfg.train.input_size[0]}×{cfg.train.input_size[1]})")
         train_model("unet", folder / "captures", folder / "model", cfg.train, progress=True)
 
+    empty = onboard_empty_reference(work, say, root) if empty_reference else None  # first: on the fresh cell
     folder = cached_step(SCOPE, "unet", unet_key(work, parts, cfg), build, say, root,
                          verify=("model/*", "captures/manifest.json"), what=f"U-Net of {names}")
-    return UNetModel(folder, onboard_empty_reference(work, say, root) if empty_reference else None)
+    return UNetModel(folder, empty)

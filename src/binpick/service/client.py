@@ -119,6 +119,10 @@ class RobotClient(LineClient):
     def home(self) -> int:
         return self.call("HOME")[0]
 
+    def recover(self) -> int:
+        """After a protective stop: clear it, suction off, home."""
+        return self.call("RECOVER")[0]
+
     def wait(self, seconds: float) -> int:
         return self.call(f"WAIT {seconds:.3f}")[0]
 
@@ -139,6 +143,7 @@ class ProgramConfig:
     seal_wait_s: float = 0.25
     release_wait_s: float = 0.15
     max_cycles: int = 200
+    max_attempts: int | None = None  # stop after this many picks (None: when the bin is done)
     max_blind_looks: int = 2
     max_capture_failures: int = 3
 
@@ -152,38 +157,62 @@ class ProgramRun:
     looks: int = 0
     stop: str = ""
     reasons: dict[str, int] = field(default_factory=dict)
+    capture_failures: int = 0  # looks answered CAPTURE_FAILED (looked again)
+    stops_recovered: int = 0  # protective stops the program recovered from (RECOVER), in picks or homing
 
     @property
     def success_rate(self) -> float:
         return self.picked / self.attempts if self.attempts else 0.0
 
 
+class _Stopped(Exception):
+    """The robot stopped on a protective stop during a pick (and was recovered)."""
+
+
+def _moved(robot: RobotClient, status: int) -> int:
+    """``status`` of a move; a protective stop is recovered (RECOVER: clear, suction off, home) and ends
+    the pick."""
+    if status == Status.PROTECTIVE_STOP:
+        robot.recover()
+        raise _Stopped
+    return status
+
+
 def _one_pick(robot: RobotClient, pick: Pick, place: np.ndarray, cfg: ProgramConfig) -> str:
     """Run one pick; the reason word it reports (``picked`` on success)."""
-    if robot.movel(pointing_down_above(pick.T_approach, cfg.transit_z_m), cfg.transit_speed_m_s) != Status.OK:
+    try:
+        return _pick_moves(robot, pick, place, cfg)
+    except _Stopped:
+        return "protective_stop"
+
+
+def _pick_moves(robot: RobotClient, pick: Pick, place: np.ndarray, cfg: ProgramConfig) -> str:
+    if _moved(robot, robot.movel(pointing_down_above(pick.T_approach, cfg.transit_z_m),
+                                 cfg.transit_speed_m_s)) != Status.OK:
         return "motion_failed"
-    if robot.movel(pick.T_approach, cfg.transit_speed_m_s) != Status.OK:
+    if _moved(robot, robot.movel(pick.T_approach, cfg.transit_speed_m_s)) != Status.OK:
         return "motion_failed"
     robot.suction(True)
     T_end = pick.T_pick.copy()
     T_end[:3, 3] += cfg.overtravel_m * T_end[:3, 2]
     status, sealed = robot.movel_seal(T_end, cfg.descend_speed_m_s)
-    if status != Status.OK:
+    if _moved(robot, status) != Status.OK:
         status, sealed = robot.movel_seal(pick.T_pick, cfg.descend_speed_m_s)
+        _moved(robot, status)
     if not sealed:
         robot.wait(cfg.seal_wait_s)
         sealed = robot.vacuum()
     if not sealed:
         robot.suction(False)
-        robot.movel(pick.T_approach, cfg.lift_speed_m_s)
+        _moved(robot, robot.movel(pick.T_approach, cfg.lift_speed_m_s))
         return "no_seal"
-    if robot.movel(pointing_down_above(pick.T_pick, cfg.transit_z_m), cfg.lift_speed_m_s) != Status.OK:
+    if _moved(robot, robot.movel(pointing_down_above(pick.T_pick, cfg.transit_z_m), cfg.lift_speed_m_s)) != Status.OK:
         robot.suction(False)
         return "motion_failed"
     if not robot.vacuum():
         robot.suction(False)
         return "dropped_during_lift"
-    robot.movel(place, cfg.transit_speed_m_s)
+    _moved(robot, robot.movel(place, cfg.transit_speed_m_s))
     if not robot.vacuum():
         robot.suction(False)
         return "dropped_in_transport"
@@ -200,7 +229,12 @@ def pick_until_empty(vision: VisionClient, robot: RobotClient, cfg: ProgramConfi
     place = robot.place_pose()
     blind = captures = 0
     for _ in range(cfg.max_cycles):
-        robot.home()  # out of the camera's view
+        if cfg.max_attempts is not None and run.attempts >= cfg.max_attempts:
+            run.stop = "attempt_limit"
+            break
+        if robot.home() == Status.PROTECTIVE_STOP:  # out of the camera's view (recovered first if stopped)
+            robot.recover()
+            run.stops_recovered += 1
         status, n = vision.look()
         run.looks += 1
         if status == Status.BIN_EMPTY:
@@ -208,6 +242,7 @@ def pick_until_empty(vision: VisionClient, robot: RobotClient, cfg: ProgramConfi
             break
         if status == Status.CAPTURE_FAILED:
             captures += 1
+            run.capture_failures += 1
             if captures >= cfg.max_capture_failures:
                 run.stop = "capture_failed"
                 break
@@ -225,6 +260,7 @@ def pick_until_empty(vision: VisionClient, robot: RobotClient, cfg: ProgramConfi
         run.attempts += 1
         run.picked += reason == "picked"
         run.reasons[reason] = run.reasons.get(reason, 0) + 1
+        run.stops_recovered += reason == "protective_stop"
         vision.result(reason == "picked", reason)
         say(f"attempt {run.attempts}: {reason}")
     else:

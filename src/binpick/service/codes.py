@@ -16,7 +16,8 @@ class Status(IntEnum):
     BIN_EMPTY = 3  # nothing to pick and the bin matches its empty reference
     CAPTURE_FAILED = 4  # the camera could not deliver a frame
     NOT_READY = 5  # NEXT before any LOOK, RESULT without a pick handed out
-    MOTION_FAILED = 6  # robot side: the move was refused (workspace) or failed (unreachable, stopped)
+    MOTION_FAILED = 6  # robot side: the move was refused (workspace) or failed (unreachable)
+    PROTECTIVE_STOP = 7  # robot side: the robot stopped on a protective stop; RECOVER before moving again
     BAD_REQUEST = 90  # a known command with wrong arguments, an over-long or undecodable line
     UNAUTHORISED = 91  # a token is required and was not given (AUTH TOKEN)
     INTERNAL_ERROR = 98  # the service failed on a valid request (it keeps serving)

@@ -23,7 +23,7 @@ from collections.abc import Callable
 import numpy as np
 
 from binpick.cell.interface import Cell
-from binpick.errors import CellError
+from binpick.errors import CellError, ProtectiveStopError
 from binpick.geometry.transforms import make_T
 from binpick.service.codes import Status
 from binpick.service.robot_protocol import ProtocolError, Reply, Request, parse_numbers
@@ -31,7 +31,7 @@ from binpick.service.session import Session, pose_arg, pose_fields, shared_comma
 
 __all__ = ["TWIN_COMMANDS", "twin_handler", "place_pose"]
 
-TWIN_COMMANDS = ("MOVEL", "MOVEL_SEAL", "SUCTION", "VACUUM", "HOME", "POSE", "WAIT", "PLACE_POSE",
+TWIN_COMMANDS = ("MOVEL", "MOVEL_SEAL", "SUCTION", "VACUUM", "HOME", "POSE", "WAIT", "PLACE_POSE", "RECOVER",
                  "PING", "AUTH", "FORMAT", "ROTATION", "QUIT")
 R_DOWN = np.diag([1.0, -1.0, -1.0])  # tool +z straight down
 
@@ -96,6 +96,11 @@ def twin_handler(cell: Cell, lock: threading.RLock) -> Callable[[Request, Sessio
                     return Reply(Status.OK)
                 if c == "PLACE_POSE":
                     return Reply(Status.OK, pose_fields(place_pose(cell), session))
+                if c == "RECOVER":
+                    cell.recover()
+                    return Reply(Status.OK)
+            except ProtectiveStopError as e:
+                return Reply(Status.PROTECTIVE_STOP, (str(e)[:200],))
             except CellError as e:
                 return Reply(Status.MOTION_FAILED, (str(e)[:200],))
         return Reply(Status.UNKNOWN_COMMAND, (f"unknown command; valid: {' '.join(TWIN_COMMANDS)}",))

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import logging
 import threading
+from collections import deque
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -28,6 +29,8 @@ from binpick.geometry.transforms import R_align_z, make_T
 from binpick.perception.empty_bin import EmptyBinConfig, EmptyReference, compare_with_reference
 from binpick.pipeline.avoid import AvoidConfig, AvoidList
 from binpick.pipeline.candidate import Candidate
+from binpick.pipeline.frame_guard import FrameGuard
+from binpick.pipeline.record import RunEvent
 from binpick.pipeline.stages import Perceive, StageContext
 from binpick.recipes.detect_files import candidate_record, overlay
 from binpick.service.codes import Status
@@ -154,7 +157,10 @@ class VisionService:
         self.cursor = 0
         self.handed: PickHandout | None = None
         self.look_doc: dict | None = None
-        self.counts = {"looks": 0, "picked": 0, "failed": 0, "capture_failed": 0, "detects": 0}
+        self.counts = {"looks": 0, "picked": 0, "failed": 0, "capture_failed": 0, "detects": 0, "stale_frames": 0}
+        self.frame_events: deque[RunEvent] = deque(maxlen=1000)  # frames the guard dropped, newest last
+        # captures are checked: a frame with rows repeated from the previous one is dropped and taken again
+        self._camera = None if cell is None else FrameGuard(cell, self._on_frame_event)
         self.last_status: Status | None = None
         self.started_unix = time.time()
         self._plan_cell: Cell | None = None
@@ -173,7 +179,7 @@ class VisionService:
             self.handed = None
             t0 = time.perf_counter()
             try:
-                frame = self.cell.capture(self.cfg.camera)
+                frame = self._camera.capture(self.cfg.camera)
             except CellError as e:
                 self.counts["capture_failed"] += 1
                 self._record_empty_look("capture_failed")
@@ -185,6 +191,10 @@ class VisionService:
                                   np.asarray(T_base_flange, float) @ model.T_mount_camera, frame.stamp_s, frame.meta)
             capture_ms = 1e3 * (time.perf_counter() - t0)
             return self._perceive(frame, capture_ms, with_robot=True)
+
+    def _on_frame_event(self, event: RunEvent) -> None:
+        self.counts["stale_frames"] += 1
+        self.frame_events.append(event)
 
     def detect(self, frame: Frame) -> LookResult:
         """Perceive an uploaded frame: it becomes the current look (NEXT hands out its candidates; without a

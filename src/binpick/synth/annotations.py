@@ -96,7 +96,33 @@ def _rle_polygons(seg: dict[str, Any], path: Path, where: str) -> list[np.ndarra
     return [np.vstack([p, np.repeat(p[-1:], 3 - len(p), 0)]) if len(p) < 3 else p for p in polys]
 
 
+_MALFORMED = (TypeError, ValueError, KeyError, AttributeError, IndexError, OverflowError)
+
+
+def _malformed(path: Path, fmt: str, e: Exception) -> DatasetError:
+    return DatasetError(f"{path}: malformed {fmt} annotations ({type(e).__name__}: {str(e).splitlines()[0][:100] if str(e) else ''}); "
+                        "export them again in that format")
+
+
 def read_coco(path: Path) -> dict[str, list[PolygonInstance]]:
+    """Instances per image of a COCO instance-segmentation JSON (:func:`_read_coco`); anything malformed is a
+    DatasetError naming the file."""
+    try:
+        return _read_coco(Path(path))
+    except _MALFORMED as e:
+        raise _malformed(Path(path), "COCO", e) from None
+
+
+def read_labelme(path: Path) -> tuple[str, list[PolygonInstance]]:
+    """Instances of one LabelMe JSON file (:func:`_read_labelme`); anything malformed is a DatasetError
+    naming the file."""
+    try:
+        return _read_labelme(Path(path))
+    except _MALFORMED as e:
+        raise _malformed(Path(path), "LabelMe", e) from None
+
+
+def _read_coco(path: Path) -> dict[str, list[PolygonInstance]]:
     """Instances per image of a COCO instance-segmentation JSON.
 
     ``segmentation`` may be polygons (list of flat ``[x1, y1, ...]`` lists) or RLE
@@ -141,7 +167,7 @@ def read_coco(path: Path) -> dict[str, list[PolygonInstance]]:
     return out
 
 
-def read_labelme(path: Path) -> tuple[str, list[PolygonInstance]]:
+def _read_labelme(path: Path) -> tuple[str, list[PolygonInstance]]:
     """Instances of one LabelMe JSON file.
 
     ``shape_type`` ``"polygon"`` (the default when missing) and ``"rectangle"`` (two

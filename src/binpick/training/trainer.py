@@ -162,6 +162,12 @@ class _Run:
         torch.manual_seed(cfg.seed)
         # channels-last (NHWC) convolutions are 2–3× faster on CPU for these few-channel networks
         model = build_model(spec.model_name, **spec.model_kwargs(data, cfg)).to(memory_format=torch.channels_last)
+        multiple = int(getattr(model, "multiple", 1) or 1)
+        if cfg.input_size[0] % multiple or cfg.input_size[1] % multiple:
+            w, h = (-(-s // multiple) * multiple for s in cfg.input_size)
+            raise ConfigError(f"input_size {cfg.input_size[0]},{cfg.input_size[1]} must be multiples of {multiple} "
+                              f"for this {spec.model_name} (its downsampling levels); e.g. input_size={w},{h}",
+                              setting=("input_size", f"{w},{h}"), scope="training")
         opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
         sched = self._scheduler(opt)
         loss_fn = spec.make_loss(data)

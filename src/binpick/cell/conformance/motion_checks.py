@@ -95,3 +95,16 @@ def _reachable_variant(T: np.ndarray, r: object, search: bool, tool_kind: str) -
     elif tool_kind == "jaw":
         require(min(yaw, abs(180.0 - yaw)) <= POSE_TOL_DEG, f"a jaw pose turned by {yaw:.2f}°, not 0° or 180°")
     return f"4x4 turned {yaw:.0f}°"
+
+
+def check_recover(run: Run) -> str:
+    """``recover()`` without a protective stop: the tool off and at home."""
+    cell = run.cell
+    cell.recover()
+    if cell.tool_kind == "suction":
+        require(not cell.vacuum_sealed(), "vacuum_sealed() is True after recover()")
+    if run.home_pose is not None:
+        mm, deg = pose_error(run.home_pose, cell.tool_pose())
+        require(pose_close(run.home_pose, cell.tool_pose()), f"recover() left the tool {mm:.1f} mm / {deg:.2f}° "
+                                                              "from the home pose")
+    return "tool off, at home"

@@ -19,7 +19,8 @@ from binpick.cell.conformance.description_checks import (
     check_describe_regions,
     check_protocol,
 )
-from binpick.cell.conformance.motion_checks import check_home, check_reachable, check_tool_pose, check_wait
+from binpick.cell.conformance.motion_checks import (check_home, check_reachable, check_recover, check_tool_pose,
+                                                   check_wait)
 from binpick.cell.conformance.poses import fmt_mm, pose_close, pose_error
 from binpick.cell.conformance.report import CheckResult, ConformanceReport
 from binpick.cell.conformance.tool_checks import (
@@ -95,6 +96,7 @@ def _checklist(cell: Cell) -> list[Check]:
         Check("workspace.refuse_below_safe_height", check_refuse_low, moves=True),
         Check("workspace.refuse_outside_reach", check_refuse_reach, moves=True),
         Check("workspace.refuse_through_wall", check_refuse_wall, moves=True),
+        Check("recover.at_rest", check_recover, moves=True),
     ]
     if _safe_tool_kind(cell) == "jaw":
         tool = [

@@ -38,8 +38,8 @@ from binpick.cell.sim.spawn import layered_drop_poses, slots_per_layer
 from binpick.cell.sim.suction_cup import SuctionCup
 from binpick.cell.sim.truth_queries import GroundTruthQueries
 from binpick.cell.sim.workspace_layout import cell_workspace, in_box_xy
-from binpick.cell.workspace import WorkspaceLimits
-from binpick.errors import ConfigError, UnknownNameError, WorkspaceViolationError
+from binpick.cell.workspace import WorkspaceLimits, segment_points
+from binpick.errors import CellError, ConfigError, ProtectiveStopError, UnknownNameError, WorkspaceViolationError
 from binpick.geometry.camera import CameraIntrinsics
 
 
@@ -62,6 +62,8 @@ class SimCell(GroundTruthQueries, PhotoStaging):
         self._measured_limits = self._workspace.tolerant(0.003)
         self.rig: CameraRig | None = None
         self._description: CellDescription | None = None
+        self.fault_log: list[dict[str, object]] = []  # every injected fault: kind, cell time, bin seed (truth)
+        self._stopped = False  # a protective stop holds until recover()
         self.reset(self.config.seed)
 
     # ----------------------------------------------------------------- episode
@@ -103,9 +105,11 @@ class SimCell(GroundTruthQueries, PhotoStaging):
             self.jaw = JawGripper(self.model, self.data, self.index, self.config)
         else:
             self.cup = SuctionCup(self.model, self.data, self.index, self.config, self._rng_faults)
+            self.cup.on_fault = self._log_fault
         self._outside = False
-        self._sealed_releases = 0
-        self._last_frames: dict[str, np.ndarray] = {}
+        self._sealed_releases = getattr(self, "_sealed_releases", 0)  # picks so far: bumps count across refills
+        # the cameras' last frames (a stale band's source) outlive a new bin: the camera does not see the refill
+        self._last_frames: dict[str, np.ndarray] = getattr(self, "_last_frames", {})
         self._settling = False
         self.motion.teleport_home()
         self._settle(rng_scene)
@@ -182,12 +186,21 @@ class SimCell(GroundTruthQueries, PhotoStaging):
             rgb = self.rig.rgb(self.data, camera)
         finally:
             set_ring_light(self.model, False)
+        faults = self.config.faults
+        if faults.capture_failure_rate > 0 and self._rng_faults.random() < faults.capture_failure_rate:
+            timed_out = self._rng_faults.random() < 0.5
+            self._log_fault("capture_failure")
+            if timed_out:
+                self.motion.hold(lambda: False, faults.capture_timeout_s)
+                raise CellError(f"camera {camera}: no frame within {faults.capture_timeout_s:.1f} s (timed out)")
+            raise CellError(f"camera {camera}: the capture failed (no frame delivered)")
         meta: dict[str, object] = {"corrupted": False}
         if setup.config.noise_sigma_dn > 0:
             rgb = add_sensor_noise(rgb, setup.config.noise_sigma_dn, self._rng_noise)
         if self.config.faults.corrupt_frame_rate > 0 and self._rng_faults.random() < self.config.faults.corrupt_frame_rate:
             rgb = corrupt_frame(rgb, self._last_frames.get(camera, rgb), self._rng_faults)
             meta["corrupted"] = True
+            self._log_fault("corrupt_frame")
         self._last_frames[camera] = rgb
         depth = self.rig.sensor_depth_m(self.data, camera) if setup.config.has_depth else None
         if depth is not None:  # holes, flying pixels, noise, quantisation (depth_sensor); registered: dark dropout
@@ -211,12 +224,43 @@ class SimCell(GroundTruthQueries, PhotoStaging):
         return model.intrinsics, self.motion.measured_tool_pose() @ np.asarray(model.T_mount_camera, float)
 
     def move_tool(self, T_base_tool: np.ndarray, speed_m_s: float | None = None) -> None:
-        self.motion.move_linear(np.asarray(T_base_tool, float), speed_m_s, self._check_path)
+        T = self._maybe_protective_stop(np.asarray(T_base_tool, float), speed_m_s)
+        self.motion.move_linear(T, speed_m_s, self._check_path)
 
     def move_tool_until_sealed(self, T_base_tool: np.ndarray, speed_m_s: float | None = None) -> bool:
         self._suction("move_tool_until_sealed")
-        return self.motion.move_linear(np.asarray(T_base_tool, float), speed_m_s, self._check_path,
-                                       stop=self.vacuum_sealed) or self.vacuum_sealed()
+        T = self._maybe_protective_stop(np.asarray(T_base_tool, float), speed_m_s, self.vacuum_sealed)
+        return self.motion.move_linear(T, speed_m_s, self._check_path, stop=self.vacuum_sealed) or self.vacuum_sealed()
+
+    def _maybe_protective_stop(self, T: np.ndarray, speed_m_s: float | None, stop=None) -> np.ndarray:
+        """Fault: raise ProtectiveStopError while stopped; or, drawn at ``faults.protective_stop_rate``, move
+        half-way (the path checked as any move's), stop there and raise. Returns ``T`` to go on."""
+        if self._stopped:
+            raise ProtectiveStopError("the robot is protective-stopped; recover it (clear the stop and home) first")
+        rate = self.config.faults.protective_stop_rate
+        if rate > 0 and self._rng_faults.random() < rate:
+            here = self.motion.measured_tool_pose()
+            mid = T.copy()
+            mid[:3, 3] = 0.5 * (here[:3, 3] + T[:3, 3])
+            if self._workspace.violation(segment_points(here[:3, 3], mid[:3, 3])) is None:  # refused ≠ stopped
+                self.motion.move_linear(mid, speed_m_s, self._check_path, stop=stop)
+                self._stopped = True
+                self._log_fault("protective_stop")
+                raise ProtectiveStopError(f"protective stop during a move, the tool stopped at "
+                                          f"{np.round(self.motion.measured_tool_pose()[:3, 3], 3).tolist()} m")
+        return T
+
+    def recover(self) -> None:
+        """Clear a protective stop, switch the tool off (suction off, or jaws open) and home."""
+        self._stopped = False
+        if self.tool.kind == "suction":
+            self.set_suction(False)
+        else:
+            self.open_jaws()
+        self.home()
+
+    def _log_fault(self, kind: str) -> None:
+        self.fault_log.append({"kind": kind, "t_s": float(self.data.time), "seed": int(self.seed)})
 
     def reachable_tool_pose(self, T_base_tool: np.ndarray, yaw_search: bool = True) -> np.ndarray | None:
         return self.motion.reachable_pose(np.asarray(T_base_tool, float), yaw_search, self._workspace)
@@ -234,6 +278,7 @@ class SimCell(GroundTruthQueries, PhotoStaging):
             self._sealed_releases += 1
             n = self.config.faults.bump_every_picks
             if n and self._sealed_releases % n == 0:
+                self._log_fault("bump")
                 self._bump()
 
     def vacuum_sealed(self) -> bool:
@@ -277,6 +322,8 @@ class SimCell(GroundTruthQueries, PhotoStaging):
         self.motion.hold(lambda: False, seconds)
 
     def home(self) -> None:
+        if self._stopped:
+            raise ProtectiveStopError("the robot is protective-stopped; recover it (clear the stop and home) first")
         self.motion.move_home(self._check_path)
 
     def time_s(self) -> float:

@@ -236,9 +236,15 @@ class FaultConfig:
     suction_failure_rate: float = 0.0  # fraction of suction activations that never seal
     slip_rate: float = 0.0  # fraction of transports during which the part slips off
     bump_every_picks: int = 0  # shove the bin contents after every N sealed picks (0 = never)
+    capture_failure_rate: float = 0.0  # fraction of captures that raise (half at once, half after a timeout)
+    capture_timeout_s: float = 1.0  # how long a timed-out capture waits before it raises
+    protective_stop_rate: float = 0.0  # fraction of arm moves that stop half-way on a protective stop
 
     def __post_init__(self) -> None:
-        for f in ("corrupt_frame_rate", "suction_failure_rate", "slip_rate"):
+        if not self.capture_timeout_s >= 0:
+            raise ConfigError("faults.capture_timeout_s must be >= 0")
+        for f in ("corrupt_frame_rate", "suction_failure_rate", "slip_rate", "capture_failure_rate",
+                  "protective_stop_rate"):
             v = getattr(self, f)
             if not 0.0 <= v <= 1.0:
                 raise ConfigError(f"faults.{f} = {v} must be within 0..1")

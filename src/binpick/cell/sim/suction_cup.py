@@ -10,6 +10,8 @@ until the pump is switched off and on again.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import mujoco
 import numpy as np
 
@@ -33,6 +35,7 @@ class SuctionCup:
         self._broken = False  # injected: this activation never seals
         self._blocked = False  # a seal was lost; no new one until the pump cycles
         self._slip_at_s: float | None = None
+        self.on_fault: Callable[[str], None] = lambda _kind: None  # told of each injected fault as it happens
 
     @property
     def sealed(self) -> bool:
@@ -43,6 +46,8 @@ class SuctionCup:
         if on and not self.pump_on:
             rate = self.cfg.faults.suction_failure_rate
             self._broken = rate > 0 and self.rng.random() < rate
+            if self._broken:
+                self.on_fault("suction_failure")
         released = not on and self.pump_on and self.held is not None
         self.pump_on = bool(on)
         if not on:
@@ -59,6 +64,8 @@ class SuctionCup:
             slipping = self._slip_at_s is not None and d.time >= self._slip_at_s
             if self.pump_on and not torn and not slipping:
                 return
+            if slipping and self.pump_on:
+                self.on_fault("slip")
             vacuum_hold.release(d, eq)
             self.held, self._slip_at_s = None, None
             self._blocked = self.pump_on
