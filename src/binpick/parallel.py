@@ -11,13 +11,14 @@ between tasks.
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
 from binpick.errors import ConfigError
 
-__all__ = ["Scale", "map_tasks"]
+__all__ = ["Scale", "map_tasks", "cluster"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -52,6 +53,33 @@ def _ray():
 _ENV_KEYS = ("BINPICK_CACHE", "MUJOCO_GL", "PYOPENGL_PLATFORM")
 
 
+def _start(ray, scale: Scale) -> None:
+    env = {k: os.environ[k] for k in _ENV_KEYS if k in os.environ} | {"OMP_NUM_THREADS": "1"}
+    kwargs: dict[str, Any] = {"runtime_env": {"env_vars": env}, "log_to_driver": False, "include_dashboard": False}
+    if scale.ray_address is not None:
+        ray.init(address=scale.ray_address, **kwargs)
+    else:
+        ray.init(num_cpus=scale.workers, **kwargs)
+
+
+@contextmanager
+def cluster(scale: Scale) -> Iterator[None]:
+    """Within the block, Ray stays up (started, or joined, once) for every :func:`map_tasks` of ``scale``;
+    nothing happens for one worker."""
+    if not scale.distributed:
+        yield
+        return
+    ray = _ray()
+    started = not ray.is_initialized()
+    if started:
+        _start(ray, scale)
+    try:
+        yield
+    finally:
+        if started:
+            ray.shutdown()
+
+
 def map_tasks(fn: Callable[[T], R], tasks: Sequence[T], scale: Scale = Scale(),
               on_done: Callable[[int, int], None] = lambda _d, _n: None) -> list[R]:
     """``[fn(t) for t in tasks]``, spread over ``scale`` (see the module docstring).
@@ -72,13 +100,7 @@ def map_tasks(fn: Callable[[T], R], tasks: Sequence[T], scale: Scale = Scale(),
     ray = _ray()
     started = not ray.is_initialized()
     if started:
-        env = {k: os.environ[k] for k in _ENV_KEYS if k in os.environ} | {"OMP_NUM_THREADS": "1"}
-        kwargs: dict[str, Any] = {"runtime_env": {"env_vars": env}, "log_to_driver": False,
-                                  "include_dashboard": False}
-        if scale.ray_address is not None:
-            ray.init(address=scale.ray_address, **kwargs)
-        else:
-            ray.init(num_cpus=scale.workers, **kwargs)
+        _start(ray, scale)
     try:
         remote = ray.remote(num_cpus=1, max_retries=0)(fn)
         refs = [remote.remote(t) for t in tasks]

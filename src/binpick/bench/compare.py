@@ -33,7 +33,7 @@ from binpick.cell.sim.cell import SimCell
 from binpick.cell.sim.config import SimCellConfig
 from binpick.cell.sim.parts import load_part
 from binpick.errors import BinpickError, ConfigError
-from binpick.parallel import Scale, map_tasks
+from binpick.parallel import Scale, cluster, map_tasks
 from binpick.pipeline.cache import digest, recorded_steps
 from binpick.recipes.registry import JAW_PARTS, RECIPES, get_recipe
 from binpick.wiring.camera_models import CameraModelsConfig, with_camera_models
@@ -198,31 +198,45 @@ def _onboarding_s(steps: list[dict], wall_s: float) -> float | None:
 
 
 @dataclass(frozen=True)
+class OnboardJob:
+    """One recipe onboarded for one part set: a task for :func:`run_onboard_job`."""
+
+    recipe: str
+    recipe_config: object
+    cell_config: SimCellConfig
+    parts: tuple[str, ...]
+
+
+def run_onboard_job(job: OnboardJob) -> tuple[object, float | None, bool]:
+    """Onboard (here, or in a Ray worker; into the shared cache): ``(models or the BinpickError that refused
+    it, onboarding seconds of the recipe's own steps, whether every step came from the cache)``. Models are
+    small values naming cache folders, so they travel to the episode tasks."""
+    t0 = time.perf_counter()
+    try:
+        with recorded_steps() as steps:
+            models = get_recipe(job.recipe).onboard(sim_workcell(job.cell_config), job.recipe_config, job.parts)
+    except BinpickError as e:
+        return e, None, False
+    return models, _onboarding_s(steps, time.perf_counter() - t0), all(s["cached"] for s in steps)
+
+
+@dataclass(frozen=True)
 class EpisodeJob:
-    """One bin of one recipe: a task for :func:`run_episode_job` (its seed is the bin's own)."""
+    """One bin of one recipe with its onboarded models: a task for :func:`run_episode_job` (its seed is the
+    bin's own)."""
 
     recipe: str
     recipe_config: object
     cell_config: SimCellConfig
     bin: BinSpec
-
-
-_MODELS: dict[str, object] = {}  # per process: models onboarded (or loaded from the cache) by key
-
-
-def _models_key(name: str, rcfg: object, cell_cfg: SimCellConfig, parts: tuple[str, ...]) -> str:
-    return digest({"recipe": name, "config": repr(rcfg), "cell": cell_cfg.to_dict(), "parts": list(parts)})
+    models: object
 
 
 def run_episode_job(job: EpisodeJob) -> dict:
-    """Run one bin of the comparison (here, or in a Ray worker): the recipe's models from the cache (once per
-    process), one pipeline run scored by the recipe's observers; the episode's record."""
+    """Run one bin of the comparison (here, or in a Ray worker): one pipeline run with the job's models,
+    scored by the recipe's observers; the episode's record."""
     entry = get_recipe(job.recipe)
-    b = job.bin
-    key = _models_key(job.recipe, job.recipe_config, job.cell_config, b.parts)
-    if key not in _MODELS:
-        _MODELS[key] = entry.onboard(sim_workcell(job.cell_config), job.recipe_config, b.parts)
-    models = _MODELS[key]
+    b, models = job.bin, job.models
     eps = run_bins(lambda _s, c=job.cell_config: SimCell(c), [b.seed],
                    lambda cell, m=models: entry.build(cell, m, job.recipe_config),
                    lambda cell, m=models: scorers_for(job.recipe, cell, m, job.recipe_config), progress=False)
@@ -258,6 +272,15 @@ def run_compare(cfg: CompareConfig, out_dir: Path, say: Say = lambda _m: None,
                     "mesh_parts": list(mesh_parts), "recipes": done, "skipped": dict(prior.get("skipped", {})),
                     "onboarding": dict(prior.get("onboarding", {}))}
     calibrations: dict[tuple, str | None] = {}
+    with cluster(scale):
+        _compare_recipes(cfg, bins, record, done, calibrations, scale, say, on_cell)
+    record["seconds"] = time.perf_counter() - t_start
+    return _public(record)
+
+
+def _compare_recipes(cfg: CompareConfig, bins: list[BinSpec], record: dict, done: dict, calibrations: dict,
+                     scale: Scale, say: Say, on_cell: Callable[[dict], None]) -> None:
+    """Every recipe of ``cfg`` on its bins, into ``record`` (``done``: what a resumed record holds)."""
     for name in cfg.recipe_names():
         entry = get_recipe(name)
         rcfg = cfg.recipe_config(name)
@@ -271,8 +294,8 @@ def run_compare(cfg: CompareConfig, out_dir: Path, say: Say = lambda _m: None,
         models_of: dict[tuple[str, ...], object] = {}
         onboard_time: dict[tuple[str, ...], float | None] = {}
         onboarding = dict(record["onboarding"].get(name, {}))
-        jobs: list[EpisodeJob] = []
-        for group in groups:  # onboard here, once per part set; the bins themselves are tasks
+        cells: list[tuple[str, BinSpec, SimCellConfig]] = []
+        for group in groups:  # every bin's cell; onboarding once per part set, then the bins, as tasks
             if group in results:
                 continue
             for b in (b for b in bins if b.group == group):
@@ -284,26 +307,25 @@ def run_compare(cfg: CompareConfig, out_dir: Path, say: Say = lambda _m: None,
                     calibrations[tool_key] = with_camera_models(
                         dataclasses.replace(base, parts=SUCTION_PARTS[:1] if tool_key[0] == "suction"
                                             else JAW_PARTS[:1], n_parts=0), cfg.cameras, say).calibration
-                cell_cfg = dataclasses.replace(base, calibration=calibrations[tool_key])
-                if b.parts not in models_of:
-                    t0 = time.perf_counter()
-                    try:
-                        with recorded_steps() as steps:
-                            models_of[b.parts] = entry.onboard(sim_workcell(cell_cfg), rcfg, b.parts, say)
-                    except BinpickError as e:
-                        models_of[b.parts] = e
-                    wall = time.perf_counter() - t0
-                    if not isinstance(models_of[b.parts], BinpickError):
-                        _MODELS[_models_key(name, rcfg, cell_cfg, b.parts)] = models_of[b.parts]
-                        onboard_time[b.parts] = _onboarding_s(steps, wall)
-                        onboarding["+".join(Path(p).stem for p in b.parts)] = {
-                            "onboarding_s": onboard_time[b.parts], "wall_s_now": round(wall, 3),
-                            "cached": all(s["cached"] for s in steps)}
-                if isinstance(models_of[b.parts], BinpickError):
-                    record["skipped"].setdefault(name, {})[f"{group}:{'+'.join(Path(p).stem for p in b.parts)}"] = \
-                        str(models_of[b.parts])
-                    continue
-                jobs.append(EpisodeJob(name, rcfg, cell_cfg, b))
+                cells.append((group, b, dataclasses.replace(base, calibration=calibrations[tool_key])))
+        first_cell = {}
+        for _g, b, c in cells:
+            first_cell.setdefault(b.parts, c)
+        sets = list(first_cell)
+        boarded = map_tasks(run_onboard_job, [OnboardJob(name, rcfg, first_cell[p], p) for p in sets], scale,
+                            on_done=lambda i, n, name=name: say(f"{name}: onboarded {i}/{n} part sets"))
+        for p, (models, seconds, cached) in zip(sets, boarded):
+            models_of[p] = models
+            if not isinstance(models, BinpickError):
+                onboard_time[p] = seconds
+                onboarding["+".join(Path(q).stem for q in p)] = {"onboarding_s": seconds, "cached": cached}
+        jobs: list[EpisodeJob] = []
+        for group, b, cell_cfg in cells:
+            if isinstance(models_of[b.parts], BinpickError):
+                record["skipped"].setdefault(name, {})[f"{group}:{'+'.join(Path(p).stem for p in b.parts)}"] = \
+                    str(models_of[b.parts])
+                continue
+            jobs.append(EpisodeJob(name, rcfg, cell_cfg, b, models_of[b.parts]))
         say(f"{name}: {len(jobs)} bins on {scale.workers if scale.ray_address is None else 'the Ray cluster'}"
             f"{'' if scale.ray_address else ' worker(s)'}")
         eps = map_tasks(run_episode_job, jobs, scale,
@@ -328,8 +350,6 @@ def run_compare(cfg: CompareConfig, out_dir: Path, say: Say = lambda _m: None,
             total = None if any(t is None for t in times) else float(sum(times))
             results["all"] = _all_groups(results, total, entry.manual_labels(rcfg))
             record["recipes"][name] = results
-    record["seconds"] = time.perf_counter() - t_start
-    return _public(record)
 
 
 def _resumed(prior: Mapping) -> dict:
