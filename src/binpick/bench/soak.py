@@ -40,7 +40,7 @@ from binpick.wiring.camera_models import CameraModelsConfig, with_camera_models
 from binpick.wiring.sim import recipe_cell_config, sim_workcell
 
 __all__ = ["DEFAULT_FAULTS", "FAULT_KINDS", "SoakConfig", "parse_faults", "run_soak", "score_bin",
-           "soak_cell_config", "part_counts", "fds_now", "memory_report"]
+           "soak_cell_config", "part_counts", "fds_now", "memory_sample", "memory_report"]
 
 DEFAULT_FAULTS = FaultConfig(corrupt_frame_rate=0.02, suction_failure_rate=0.02, slip_rate=0.01,
                              bump_every_picks=50, capture_failure_rate=0.01, protective_stop_rate=0.003)
@@ -195,6 +195,12 @@ def part_counts(cell: SimCell) -> Counter:
                    unaccounted=c["unaccounted"])
 
 
+def memory_sample(picks: int, t0: float) -> dict:
+    """One sample of the process after ``picks`` picks: resident memory, open descriptors, wall time since
+    ``t0`` (``time.perf_counter()``)."""
+    return {"picks": picks, "rss_mb": round(rss_mb(), 2), "fds": fds_now(), "wall_s": round(time.perf_counter() - t0, 2)}
+
+
 def memory_report(samples: list[dict], warmup_picks: int) -> dict:
     """``rss_mb`` (start, after warm-up, end, max) and ``rss_growth_mb`` from the samples."""
     warm = [s for s in samples if s["picks"] >= warmup_picks] or samples[-1:]
@@ -227,11 +233,7 @@ def run_soak(cfg: SoakConfig, say: Callable[[str], None] = lambda _m: None,
     t0 = time.perf_counter()
     bins = 0
 
-    def sample() -> None:
-        samples.append({"picks": done, "rss_mb": round(rss_mb(), 2), "fds": fds_now(),
-                        "wall_s": round(time.perf_counter() - t0, 2)})
-
-    sample()
+    samples.append(memory_sample(done, t0))
     while done < cfg.picks:
         if bins:
             sim.reset(cfg.seed + bins, light=lights[bins % len(lights)])  # refill: a new bin of parts
@@ -246,8 +248,7 @@ def run_soak(cfg: SoakConfig, say: Callable[[str], None] = lambda _m: None,
                 counted[0] += 1
                 progress(counted[0], cfg.picks)
                 if counted[0] % cfg.sample_every_picks == 0:
-                    samples.append({"picks": counted[0], "rss_mb": round(rss_mb(), 2), "fds": fds_now(),
-                                    "wall_s": round(time.perf_counter() - t0, 2)})
+                    samples.append(memory_sample(counted[0], t0))
 
         try:
             run = run_pipeline(guard, run_cfg, (), on_say)
@@ -276,7 +277,7 @@ def run_soak(cfg: SoakConfig, say: Callable[[str], None] = lambda _m: None,
                 picked_unruined += int(r.success)
         parts.update(part_counts(sim))
         say(f"bin {bins}: {run.picked}/{run.attempts} picked, {run.stop_reason}; {done}/{cfg.picks} picks")
-    sample()
+    samples.append(memory_sample(done, t0))
     wall_s = time.perf_counter() - t0
     return {
         "recipe": cfg.recipe, "picks": done, "picked": picked,

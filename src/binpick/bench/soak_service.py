@@ -16,9 +16,8 @@ import time
 from collections import Counter
 from collections.abc import Callable
 
-from binpick.bench.soak import (FAULT_KINDS, LIGHTS, SoakConfig, fds_now, memory_report, part_counts,
+from binpick.bench.soak import (FAULT_KINDS, LIGHTS, SoakConfig, fds_now, memory_report, memory_sample, part_counts,
                                 soak_cell_config)
-from binpick.bench.timing import rss_mb
 from binpick.service.client import ProgramConfig, RobotClient, VisionClient, pick_until_empty
 from binpick.service.server import ServeOptions, start_service
 from binpick.service.sim_twin import sim_service
@@ -53,11 +52,7 @@ def run_service_soak(cfg: SoakConfig, say: Callable[[str], None] = lambda _m: No
     t_cell0 = cell.time_s()
     cell_s = 0.0
 
-    def sample() -> None:
-        samples.append({"picks": done, "rss_mb": round(rss_mb(), 2), "fds": fds_now(),
-                        "wall_s": round(time.perf_counter() - t0, 2)})
-
-    sample()
+    samples.append(memory_sample(done, t0))
     try:
         while done < cfg.picks:
             if bins:
@@ -81,14 +76,14 @@ def run_service_soak(cfg: SoakConfig, say: Callable[[str], None] = lambda _m: No
                 d = _detected(k, injected[k], run, stale)
                 faults[k].update(injected=injected[k], detected=d, recovered=d if run.stop != "capture_failed" else 0)
             parts.update(cell._run(lambda: part_counts(sim)))
-            sample()
+            samples.append(memory_sample(done, t0))
             say(f"bin {bins}: {run.picked}/{run.attempts} picked, {run.stop}; {done}/{cfg.picks} picks")
         fds_end = fds_now()  # with the service still up, as at the start
     finally:
         vision.close()
         robot.close()
         running.stop()
-    sample()
+    samples.append(memory_sample(done, t0))
     return {
         "via": "serve", "recipe": cfg.recipe, "picks": done, "picked": picked,
         "success_rate": picked / done if done else None,
