@@ -35,6 +35,8 @@ class FrameGuard:
         self._previous: dict[str, np.ndarray] = {}
 
     def __getattr__(self, name: str):
+        if name.startswith("_"):  # not set yet (a copy being made): no recursion through _cell
+            raise AttributeError(name)
         return getattr(self._cell, name)
 
     @property
