@@ -47,26 +47,35 @@ def run_to_end(cmd, env) -> float:
 
 def killed_then_resumed(cmd_for, reference: dict[str, str], duration_s: float, tmp: Path, seed: int) -> list[float]:
     """For each of KILLS random moments: a fresh run killed then (SIGKILL), restarted to the end, compared
-    with ``reference``; returns the moments at which a process was killed."""
+    with ``reference``; returns the moments at which the processes were killed."""
+    import shutil
+
     rng = np.random.default_rng(seed)
     killed = []
     for i in range(KILLS):
         out = tmp / f"kill{i}"
         cmd, env, root = cmd_for(out)
-        at = float(rng.uniform(0.25, 0.95) * duration_s)
-        p = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                             start_new_session=True)
-        try:
-            p.wait(timeout=at)
-        except subprocess.TimeoutExpired:
-            os.killpg(p.pid, signal.SIGKILL)
-            p.wait()
-            killed.append(round(at, 2))
+        at = float(rng.uniform(0.2, 0.9) * duration_s)
+        # a run that ends before its moment (the machine is faster now than for the reference) is done again
+        # from nothing and killed earlier
+        while True:
+            p = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                 start_new_session=True)
+            try:
+                p.wait(timeout=at)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait()
+                killed.append(round(at, 2))
+                break
+            shutil.rmtree(out, ignore_errors=True)
+            shutil.rmtree(root, ignore_errors=True)
+            at *= 0.6
         run_to_end(cmd, env)
         got = artefact_hashes(root)
         assert got == reference, (f"killed at {at:.1f} s: differs in "
                                   f"{sorted(k for k in set(got) | set(reference) if got.get(k) != reference.get(k))[:5]}")
-    assert len(killed) >= KILLS - 1, f"only {len(killed)} of {KILLS} runs were still running when killed"
+    assert len(killed) == KILLS
     return killed
 
 
