@@ -22,7 +22,7 @@ from binpick.cell.description import CellDescription
 from binpick.cell.interface import Frame
 from binpick.cell.sim.config import CAMERA_NAMES, SimCellConfig
 from binpick.cell.sim.depth_sensor import simulate_depth
-from binpick.cell.sim.faults import bump_velocities, corrupt_frame
+from binpick.cell.sim.faults import bump_velocities, corrupt_frame, maybe_fail_capture, maybe_protective_stop
 from binpick.cell.sim.ik import ArmIK
 from binpick.cell.sim.jaw_gripper import JawGripper
 from binpick.cell.sim.lens import add_sensor_noise
@@ -38,8 +38,8 @@ from binpick.cell.sim.spawn import layered_drop_poses, slots_per_layer
 from binpick.cell.sim.suction_cup import SuctionCup
 from binpick.cell.sim.truth_queries import GroundTruthQueries
 from binpick.cell.sim.workspace_layout import cell_workspace, in_box_xy
-from binpick.cell.workspace import WorkspaceLimits, segment_points
-from binpick.errors import CellError, ConfigError, ProtectiveStopError, UnknownNameError, WorkspaceViolationError
+from binpick.cell.workspace import WorkspaceLimits
+from binpick.errors import ConfigError, ProtectiveStopError, UnknownNameError, WorkspaceViolationError
 from binpick.geometry.camera import CameraIntrinsics
 
 
@@ -186,14 +186,7 @@ class SimCell(GroundTruthQueries, PhotoStaging):
             rgb = self.rig.rgb(self.data, camera)
         finally:
             set_ring_light(self.model, False)
-        faults = self.config.faults
-        if faults.capture_failure_rate > 0 and self._rng_faults.random() < faults.capture_failure_rate:
-            timed_out = self._rng_faults.random() < 0.5
-            self._log_fault("capture_failure")
-            if timed_out:
-                self.motion.hold(lambda: False, faults.capture_timeout_s)
-                raise CellError(f"camera {camera}: no frame within {faults.capture_timeout_s:.1f} s (timed out)")
-            raise CellError(f"camera {camera}: the capture failed (no frame delivered)")
+        maybe_fail_capture(self, camera)
         meta: dict[str, object] = {"corrupted": False}
         if setup.config.noise_sigma_dn > 0:
             rgb = add_sensor_noise(rgb, setup.config.noise_sigma_dn, self._rng_noise)
@@ -224,31 +217,15 @@ class SimCell(GroundTruthQueries, PhotoStaging):
         return model.intrinsics, self.motion.measured_tool_pose() @ np.asarray(model.T_mount_camera, float)
 
     def move_tool(self, T_base_tool: np.ndarray, speed_m_s: float | None = None) -> None:
-        T = self._maybe_protective_stop(np.asarray(T_base_tool, float), speed_m_s)
+        T = np.asarray(T_base_tool, float)
+        maybe_protective_stop(self, T, speed_m_s)
         self.motion.move_linear(T, speed_m_s, self._check_path)
 
     def move_tool_until_sealed(self, T_base_tool: np.ndarray, speed_m_s: float | None = None) -> bool:
         self._suction("move_tool_until_sealed")
-        T = self._maybe_protective_stop(np.asarray(T_base_tool, float), speed_m_s, self.vacuum_sealed)
+        T = np.asarray(T_base_tool, float)
+        maybe_protective_stop(self, T, speed_m_s, self.vacuum_sealed)
         return self.motion.move_linear(T, speed_m_s, self._check_path, stop=self.vacuum_sealed) or self.vacuum_sealed()
-
-    def _maybe_protective_stop(self, T: np.ndarray, speed_m_s: float | None, stop=None) -> np.ndarray:
-        """Fault: raise ProtectiveStopError while stopped; or, drawn at ``faults.protective_stop_rate``, move
-        half-way (the path checked as any move's), stop there and raise. Returns ``T`` to go on."""
-        if self._stopped:
-            raise ProtectiveStopError("the robot is protective-stopped; recover it (clear the stop and home) first")
-        rate = self.config.faults.protective_stop_rate
-        if rate > 0 and self._rng_faults.random() < rate:
-            here = self.motion.measured_tool_pose()
-            mid = T.copy()
-            mid[:3, 3] = 0.5 * (here[:3, 3] + T[:3, 3])
-            if self._workspace.violation(segment_points(here[:3, 3], mid[:3, 3])) is None:  # refused ≠ stopped
-                self.motion.move_linear(mid, speed_m_s, self._check_path, stop=stop)
-                self._stopped = True
-                self._log_fault("protective_stop")
-                raise ProtectiveStopError(f"protective stop during a move, the tool stopped at "
-                                          f"{np.round(self.motion.measured_tool_pose()[:3, 3], 3).tolist()} m")
-        return T
 
     def recover(self) -> None:
         """Clear a protective stop, switch the tool off (suction off, or jaws open) and home."""
