@@ -32,3 +32,11 @@ def test_cell_workspace_keeps_the_cup_off_the_bin_walls():
     assert not ws.allowed(np.array([[x, wall_y + 0.006, b.wall_height_m]]))[0]  # on the wall's top
     assert ws.allowed(np.array([[x, wall_y, b.wall_height_m + 0.05]]))[0]  # well above it
     assert ws.tolerant(0.003).allowed(np.array([[x, wall_y - tool.cup_radius_m - 0.001, 0.05]]))[0]
+
+
+def test_tightened_limits_keep_a_margin_inside_every_face():
+    ws = WorkspaceLimits(Box((-1, -1, 0), (1, 1, 1)), 0.2, (("bin", Box((0, 0, 0), (0.5, 0.5, 0.2))),))
+    inner = ws.tightened(0.015)
+    assert ws.allowed(np.array([[0.7, 0.0, 0.21]]))[0] and not inner.allowed(np.array([[0.7, 0.0, 0.21]]))[0]
+    assert ws.allowed(np.array([[0.49, 0.2, 0.1]]))[0] and not inner.allowed(np.array([[0.49, 0.2, 0.1]]))[0]
+    assert inner.allowed(np.array([[0.25, 0.25, 0.1], [0.7, 0.0, 0.25]])).all()

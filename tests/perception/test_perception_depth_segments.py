@@ -111,3 +111,24 @@ def test_no_site_scores_at_or_below_the_minimum():
     assert [s.score for s in kept] == [s for s in scores if s > scores[-1]]
     with pytest.raises(Exception, match="min_score"):
         SealConfig(min_score=1.0)
+
+
+def test_a_thin_plate_over_holes_in_the_empty_reference_is_one_whole_segment():
+    from binpick.perception.depth_segments import completed_reference, fit_support_plane, plane_depth
+    from binpick.geometry.depth import xyz_image
+
+    depth, intr = _scene(2, ((0.0, 0.0, 0.12, 0.07, 0.004),))  # a 4 mm plate on the floor
+    empty, _ = _scene(2, ())
+    rng = np.random.default_rng(1)
+    empty = np.where(rng.random(empty.shape) < 0.15, 0.0, empty)  # a dark floor: 15 % of it unmeasured
+    cfg = DepthSegmentConfig(empty_tolerance_m=0.0016)
+    plane = fit_support_plane(xyz_image(empty, intr), empty > 0, cfg)
+    assert plane_depth(plane, intr) == pytest.approx(np.ones_like(empty), abs=1e-6)
+    full = completed_reference(empty, intr, plane)
+    assert np.all(full > 0) and np.array_equal(full[empty > 0], empty[empty > 0])
+    _, holed, _, _ = segment_depth(depth, intr, cfg, empty_m=empty, support=plane)
+    labels, segs, _, xyz = segment_depth(depth, intr, cfg, empty_m=full, support=plane)
+    assert len(segs) == 1 and segs[0].area_m2 == pytest.approx(0.12 * 0.07, rel=0.15)
+    assert sum(s.area_m2 for s in holed) < 0.9 * segs[0].area_m2  # the holes cut it before
+    assert suction_sites(xyz, labels, segs[0].label, intr, SealConfig(min_score=0.7))
+    assert completed_reference(empty, intr, None) is not None

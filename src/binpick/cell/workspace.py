@@ -76,6 +76,11 @@ class WorkspaceLimits:
             tuple((n, b.grown(tol_m)) for n, b in self.low_zones),
         )
 
+    def tightened(self, margin_m: float) -> WorkspaceLimits:
+        """Limits drawn in by ``margin_m`` on every side: a commanded path that keeps inside them leaves the arm's
+        tracking error (it cuts corners on fast straight moves) inside the real limits."""
+        return self.tolerant(-margin_m)
+
 
 def interior_box(center_xy_m, size_xy_m, shrink_m: float, floor_z_m: float, top_z_m: float) -> Box:
     """The box over a rectangle's inside (centre and ``(x, y)`` size, metres) shrunk by ``shrink_m`` on every

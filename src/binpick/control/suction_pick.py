@@ -151,12 +151,17 @@ def execute_suction_pick(cell: Cell, plan: PickPlan, cfg: SuctionPickConfig) -> 
         return done(False, f"motion_failed: {e}")
 
 
+DIRECT_PATH_MARGIN_M = 0.015
+"""How far inside the workspace limits a direct (diagonal) approach keeps: at transit speed the measured tool
+runs up to ~5 mm below the commanded line over the bin's rim (bench compare counted those excursions)."""
+
+
 def _direct_path_ok(cell: Cell, T_goal: np.ndarray, samples: int = 6) -> bool:
-    """Whether the straight move from the tool's pose to ``T_goal`` stays in the workspace and within the
-    arm's reach (IK at ``samples`` poses along it, the goal's orientation): near the arm's base a straight
-    line can pass where no joint solution exists."""
+    """Whether the straight move from the tool's pose to ``T_goal`` stays ``DIRECT_PATH_MARGIN_M`` inside the
+    workspace and within the arm's reach (IK at ``samples`` poses along it, the goal's orientation): near the
+    arm's base a straight line can pass where no joint solution exists."""
     here = cell.tool_pose()[:3, 3]
-    if cell.workspace.violation(segment_points(here, T_goal[:3, 3])) is not None:
+    if cell.workspace.tightened(DIRECT_PATH_MARGIN_M).violation(segment_points(here, T_goal[:3, 3])) is not None:
         return False
     for f in np.linspace(0.0, 1.0, samples + 2)[1:-1]:
         T = T_goal.copy()

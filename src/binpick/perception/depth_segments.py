@@ -119,6 +119,27 @@ def fit_support_plane(xyz: np.ndarray, valid: np.ndarray, cfg: DepthSegmentConfi
     return None if fit is None else Plane(fit.normal, float(fit.normal @ fit.point))
 
 
+def plane_depth(plane: Plane, intr: CameraIntrinsics) -> np.ndarray:
+    """``(H, W)`` planar depth (metres) at which every pixel's ray meets ``plane`` (camera frame); 0 where the
+    ray runs parallel to it or meets it behind the camera."""
+    rays = xyz_image(np.ones((intr.height, intr.width)), intr).astype(np.float64)  # (x, y, 1) per pixel
+    along = rays @ plane.normal
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z = np.where(np.abs(along) > 1e-9, plane.d_m / along, 0.0)
+    return np.where(np.isfinite(z) & (z > 0), z, 0.0)
+
+
+def completed_reference(empty_m: np.ndarray, intr: CameraIntrinsics, plane: Plane | None) -> np.ndarray:
+    """The empty bin's depth with its holes (0 or NaN: a dark floor, a shadow) filled from its support
+    ``plane`` (the floor fitted to the reference's own points): with only the known pixels, a thin part
+    over a reference hole would be judged against the plane's coarse tolerance and fall apart in speckle.
+    Without a plane the reference comes back as it is."""
+    empty = np.nan_to_num(np.asarray(empty_m, np.float64), nan=0.0)
+    if plane is None:
+        return empty
+    return np.where(empty > 0, empty, plane_depth(plane, intr))
+
+
 def _fill_speckle(depth_m: np.ndarray, max_px: int) -> np.ndarray:
     """``depth_m`` with each hole of at most ``max_px`` pixels filled by the mean of its valid 5×5
     neighbours (holes: 0 or NaN); bigger holes stay."""

@@ -19,7 +19,8 @@ from binpick.cell.interface import Frame, depth_intrinsics
 from binpick.errors import ConfigError
 from binpick.geometry.camera import crop_intrinsics, strided_intrinsics
 from binpick.geometry.depth import xyz_image
-from binpick.perception.depth_segments import DepthSegmentConfig, Plane, covered_by, fit_support_plane, segment_depth
+from binpick.perception.depth_segments import (DepthSegmentConfig, Plane, completed_reference, covered_by,
+                                               fit_support_plane, segment_depth)
 from binpick.perception.empty_bin import bin_mask
 from binpick.perception.suction_seal import SealConfig, suction_sites
 from binpick.pipeline.candidate import Candidate
@@ -64,15 +65,17 @@ class DepthSuction:
                               f"{self.stride_px}")
 
     def _support(self, camera: str, empty: np.ndarray | None, intr, region: np.ndarray | None,
-                 T_base_camera: np.ndarray) -> Plane | None:
-        """The empty bin's floor plane, fitted once per camera pose (None: no reference, fit per frame)."""
+                 T_base_camera: np.ndarray) -> tuple[Plane | None, np.ndarray | None]:
+        """The empty bin's floor plane and its depth with the holes filled from that plane, once per camera
+        pose (None, None: no reference, the plane is fitted per frame)."""
         if empty is None:
-            return None
+            return None, None
         key = (camera, np.asarray(T_base_camera, float).round(6).tobytes(), intr)
         if key not in self._supports:
             xyz = xyz_image(np.asarray(empty, np.float64), intr)
             look = np.isfinite(xyz).all(axis=2) & (True if region is None else region)
-            self._supports[key] = fit_support_plane(xyz, look, self.segments)
+            plane = fit_support_plane(xyz, look, self.segments)
+            self._supports[key] = plane, completed_reference(empty, intr, plane)
         return self._supports[key]
 
     def perceive(self, frames: Sequence[Frame], ctx: StageContext) -> list[Candidate]:
@@ -89,7 +92,7 @@ class DepthSuction:
         region = None if self.bin is None else bin_mask(intr, frame.T_base_camera, self.bin, 0.0, self.bin.rim_z_m)
         empty = (self.empty_m or {}).get(frame.camera)
         empty = None if empty is None else np.asarray(empty)[::st, ::st]
-        support = self._support(frame.camera, empty, intr, region, frame.T_base_camera)
+        support, empty = self._support(frame.camera, empty, intr, region, frame.T_base_camera)
         depth = full[::st, ::st]
         box = _window(region, depth, self.seal, intr)  # only the bin's pixels are worked on
         r0, r1, c0, c1 = box
