@@ -32,6 +32,14 @@ def test_random_meshes_are_deterministic_watertight_and_pickable(tmp_path):
         assert len(load_part(str(p), cup_radius_m=0.015).suction_sites) > 0
 
 
+def test_every_drawn_mesh_has_a_face_for_the_cup(tmp_path):
+    from binpick.cell.sim.parts import load_part
+
+    for seed in range(6):  # seed 1 once drew a puck of clustered corners, too narrow for the cup
+        for p in random_mesh_parts(tmp_path / str(seed), 3, seed=seed):
+            assert len(load_part(str(p), cup_radius_m=0.015).suction_sites) > 0, p.name
+
+
 def test_every_group_gets_its_bins_with_the_lights_in_turn():
     cfg = CompareConfig(bins_per_part=2, mixture_bins=3)
     bins = compare_bins(cfg, ("m1.stl", "m2.stl"))

@@ -40,3 +40,13 @@ def test_tightened_limits_keep_a_margin_inside_every_face():
     assert ws.allowed(np.array([[0.7, 0.0, 0.21]]))[0] and not inner.allowed(np.array([[0.7, 0.0, 0.21]]))[0]
     assert ws.allowed(np.array([[0.49, 0.2, 0.1]]))[0] and not inner.allowed(np.array([[0.49, 0.2, 0.1]]))[0]
     assert inner.allowed(np.array([[0.25, 0.25, 0.1], [0.7, 0.0, 0.25]])).all()
+
+
+def test_a_tool_a_hair_outside_may_lift_out_but_not_one_further_out():
+    ws = WorkspaceLimits(Box((-1, -1, 0), (1, 1, 1)), 0.2, (("bin", Box((0, 0, 0), (0.5, 0.5, 0.2))),))
+    lift = np.array([[0.502, 0.25, 0.1], [0.502, 0.25, 0.3]])  # a guarded stop halted it 2 mm past the zone
+    assert ws.violation(lift) is not None and ws.path_violation(lift) is None
+    far = np.array([[0.51, 0.25, 0.1], [0.51, 0.25, 0.3]])
+    assert ws.path_violation(far) is not None
+    inside_then_out = np.array([[0.25, 0.25, 0.1], [0.502, 0.25, 0.1]])
+    assert ws.path_violation(inside_then_out) is not None  # from inside, the strict limits hold

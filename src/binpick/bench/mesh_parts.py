@@ -16,10 +16,14 @@ import trimesh
 
 from binpick.atomic_io import write_bytes_atomic
 from binpick.cell.sim.parts.primitives import convex_hull, revolve
+from binpick.cell.sim.parts.suction_sites import find_suction_sites
+from binpick.errors import ConfigError
 
 __all__ = ["MESH_KINDS", "random_mesh_parts", "random_part_points"]
 
 MESH_KINDS = ("polygon_puck", "frustum", "chamfered_block")
+SITE_CUP_RADIUS_M = 0.018  # every part has a flat face that takes the cell's 15 mm cup with 3 mm to spare
+MAX_DRAWS = 100
 
 
 def _polygon_puck(rng: np.random.Generator) -> np.ndarray:
@@ -67,9 +71,20 @@ def random_mesh_parts(folder: Path, count: int, seed: int) -> tuple[Path, ...]:
     out = []
     for k in range(count):
         kind = MESH_KINDS[k % len(MESH_KINDS)]
-        vertices, faces = convex_hull(random_part_points(kind, rng))
+        vertices, faces = _pickable_hull(kind, rng)
         mesh = trimesh.Trimesh(vertices=vertices, faces=faces, process=True)
         path = folder / f"random_{k}_{kind}.stl"
         write_bytes_atomic(path, mesh.export(file_type="stl"))
         out.append(path)
     return tuple(out)
+
+
+def _pickable_hull(kind: str, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """A random part of family ``kind`` with a flat face the cup fits on: drawn again while none fits (a
+    polygon of clustered corners can be too narrow for the cup)."""
+    for _ in range(MAX_DRAWS):
+        vertices, faces = convex_hull(random_part_points(kind, rng))
+        if len(find_suction_sites(vertices, faces, SITE_CUP_RADIUS_M)[0]):
+            return vertices, faces
+    raise ConfigError(f"random mesh parts: no {kind} with a face for a {SITE_CUP_RADIUS_M * 1000:.0f} mm cup in "
+                      f"{MAX_DRAWS} draws")

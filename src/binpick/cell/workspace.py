@@ -15,6 +15,10 @@ from dataclasses import dataclass
 import numpy as np
 
 
+TRACKING_SLACK_M = 0.003
+"""How far the measured tool may lie outside the commanded limits (the servo's lag, a guarded stop's halt)."""
+
+
 @dataclass(frozen=True)
 class Box:
     """Axis-aligned box in the base frame, metres."""
@@ -67,6 +71,17 @@ class WorkspaceLimits:
             f"tool position {_fmt(q)} is below the safe height {self.low_z_m:.3f} m outside the "
             f"zones where the tool may go low ({zones}); lift the tool first or stay clear of the walls"
         )
+
+    def path_violation(self, points_m: np.ndarray, slack_m: float = TRACKING_SLACK_M) -> str | None:
+        """:meth:`violation` of a move that starts where the tool is (``points_m[0]``). A tool that a guarded
+        stop or the servo's lag left at most ``slack_m`` outside the limits may still move, judged by the limits
+        loosened by ``slack_m`` (else it could never lift out again); from further out nothing moves."""
+        p = _points(points_m)
+        if slack_m > 0 and not self.allowed(p[:1])[0]:
+            loose = self.tolerant(slack_m)
+            if loose.allowed(p[:1])[0]:
+                return loose.violation(p)
+        return self.violation(p)
 
     def tolerant(self, tol_m: float) -> WorkspaceLimits:
         """Limits loosened by ``tol_m``: used to judge measured (not commanded) positions."""

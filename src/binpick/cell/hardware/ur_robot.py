@@ -122,7 +122,7 @@ class URRobot:
         T = np.asarray(T_base_tool, float)
         if T.shape != (4, 4) or not np.all(np.isfinite(T)):
             raise WorkspaceViolationError(f"a tool pose is a finite 4x4 transform, got shape {T.shape}")
-        why = self._ws.violation(segment_points(self.tool_pose()[:3, 3], T[:3, 3]))
+        why = self._ws.path_violation(segment_points(self.tool_pose()[:3, 3], T[:3, 3]))
         if why is not None:
             raise WorkspaceViolationError(why)
         pose = ur_pose_from_T(T)

@@ -38,7 +38,7 @@ from binpick.cell.sim.spawn import layered_drop_poses, slots_per_layer
 from binpick.cell.sim.suction_cup import SuctionCup
 from binpick.cell.sim.truth_queries import GroundTruthQueries
 from binpick.cell.sim.workspace_layout import cell_workspace, in_box_xy
-from binpick.cell.workspace import WorkspaceLimits
+from binpick.cell.workspace import TRACKING_SLACK_M, WorkspaceLimits
 from binpick.errors import ConfigError, ProtectiveStopError, UnknownNameError, WorkspaceViolationError
 from binpick.geometry.camera import CameraIntrinsics
 
@@ -59,7 +59,7 @@ class SimCell(GroundTruthQueries, PhotoStaging):
         self.setups = {c.name: camera_setup(c) for c in self.config.cameras}
         self.ik = ArmIK(self.tool)
         self._workspace = cell_workspace(self.config.bin, self.tool)
-        self._measured_limits = self._workspace.tolerant(0.003)
+        self._measured_limits = self._workspace.tolerant(TRACKING_SLACK_M)
         self.rig: CameraRig | None = None
         self._description: CellDescription | None = None
         self.fault_log: list[dict[str, object]] = []  # every injected fault: kind, cell time, bin seed (truth)
@@ -327,7 +327,7 @@ class SimCell(GroundTruthQueries, PhotoStaging):
         return self.jaw
 
     def _check_path(self, points_m: np.ndarray) -> None:
-        reason = self._workspace.violation(points_m)
+        reason = self._workspace.path_violation(points_m)
         if reason:
             self.refused_moves += 1
             raise WorkspaceViolationError(f"move refused: {reason}")
