@@ -113,3 +113,32 @@ def test_a_folder_without_part_heights_names_the_fix(tmp_path):
     (tmp_path / "manifest.json").write_text(json.dumps({"bin_floor_z_m": 0.01}))
     with pytest.raises(ConfigError, match="part_height_m.*controller.plane_z_m"):
         part_height(tmp_path)
+
+
+@pytest.mark.parametrize("level, expected", [(1, 2400), (2, 600)])
+def test_synth_writes_the_papers_counts_by_default_and_says_the_size_first(photos, tmp_path, level, expected):
+    from typer.testing import CliRunner
+
+    from binpick.cli.main import app
+
+    out = tmp_path / f"level{level}"
+    r = CliRunner().invoke(app, ["synth", "--photos", str(photos), "--out", str(out), "--no-distortion",
+                                 "--variant", "A", "--level", str(level)])
+    assert r.exit_code == 0, r.output
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["counts"]["samples"] == expected
+    assert len((out / "labels.jsonl").read_text().splitlines()) == expected
+    assert f"writing {expected:,} samples" in r.output and "MB" in r.output
+    assert r.output.index("writing") < r.output.index(f"{expected} samples (")
+
+
+def test_a_synthesis_that_would_not_fit_on_the_disk_is_refused_before_writing(tmp_path):
+    from binpick.errors import ConfigError
+    from binpick.synth.from_photos import check_disk, estimated_bytes
+
+    assert estimated_bytes(2400, [], (256, 256)) == pytest.approx(2400 * 256 * 256 * 1.1, rel=1e-6)
+    assert estimated_bytes(10, [(640, 480), (320, 240)], None) == int(10 * (640 * 480 + 320 * 240) / 2 * 1.1)
+    with pytest.raises(ConfigError, match="--samples"):
+        check_disk(tmp_path / "not" / "yet", 10**18)
+    assert not (tmp_path / "not").exists()
+    assert check_disk(tmp_path, 1000) > 1000

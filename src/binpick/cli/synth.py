@@ -29,15 +29,16 @@ def synth(
         str, typer.Option("--variant", help="Seed 000 dataset: A one strong-light background, B one weak-light, "
                                             "C eight under varied light, D as C plus interferents and stains.")
     ] = "D",
-    samples: Annotated[int | None, typer.Option("--samples", help="About this many images, drawn over every "
-                                                                  "background and part (default: the variant's "
-                                                                  "own count, which can be tens of thousands).")]
+    samples: Annotated[int | None, typer.Option("--samples", help="This many images, drawn over every background, "
+                                                                  "part and pose (default: the paper's 2,400 for "
+                                                                  "level 1, 600 for level 2); more on request, up "
+                                                                  "to every combination.")]
     = None,
 ) -> None:
     """Cut-and-paste synthesis (seed 000 eq 1–12): series 1 (256×256, (m, n) labels) or series 2 (masks)."""
     from binpick.calibration import load_intrinsics
     from binpick.errors import ConfigError
-    from binpick.synth.from_photos import synthesize_from_photos
+    from binpick.synth.from_photos import PAPER_SAMPLES, synthesize_from_photos
     from binpick.synth.variants import get_variant
 
     v = get_variant(variant)  # an unknown name fails before any work
@@ -47,9 +48,10 @@ def synth(
     camera = load_intrinsics(calibration) if calibration is not None else None
     if samples is not None and samples < 1:
         raise ConfigError(f"--samples {samples} must be at least 1")
+    samples = PAPER_SAMPLES.get(level, samples) if samples is None else samples
     report, inputs = synthesize_from_photos(
         photos, out, level, camera, v.name, seed, n_samples=samples, workers=workers or None,
-        say=lambda w: console.print(f"[yellow]{w}[/yellow]", highlight=False))
+        say=lambda w: console.print(w if w.startswith("writing") else f"[yellow]{w}[/yellow]", highlight=False))
     results.print(f"level {level}, variant {v.name}: {report.n_samples} samples ({report.n_rendered} rendered, "
                   f"{report.n_reused} resumed) from {len(inputs.backgrounds)} backgrounds, {len(inputs.parts)} parts "
                   f"and {len(inputs.interferents)} interferents in {report.seconds:.1f} s → {out}")
