@@ -3,7 +3,8 @@
 The overhead RGB-D frame's depth is cut into surfaces (:mod:`binpick.perception.depth_segments`), the
 support (the empty bin's depth where a reference exists, else the dominant plane) taken away, and each
 surface gets its best sealing sites (:mod:`binpick.perception.suction_seal`). Candidates come uncovered
-first (a part another part lies on is not first), then highest, then by seal score. Runs on files too
+first (a part another part lies on is not first), then highest (a part's height is its highest site's),
+then by seal score. Runs on files too
 (no bin: the whole image; no pose: the camera frame is the base frame).
 """
 
@@ -107,12 +108,19 @@ class DepthSuction:
         scored = []
         cos_max = float(np.cos(np.radians(self.max_tilt_deg)))
         for seg in segments:
+            kept = []
             for site in suction_sites(xyz, labels, seg.label, intr, self.seal, seg.box_px):
                 p = R @ site.point_camera_m + t
                 n = R @ site.normal_camera
                 if self.bin is not None and n[2] < cos_max:
                     continue
-                height = float(p[2]) if self.bin is not None else seg.height_m
+                kept.append((p, n, site))
+            if not kept:
+                continue
+            # One height per part (its highest site, base frame): on a tilted face the site nearer the raised
+            # edge is higher, but seals worse than the one in the middle, so within a part the seal decides.
+            height = max(float(p[2]) for p, _n, _s in kept) if self.bin is not None else seg.height_m
+            for p, n, site in kept:
                 scored.append((bool(covered[seg.label]), -round(height / HEIGHT_BAND_M), -site.score, p, n, site, seg))
         scored.sort(key=lambda s: s[:3])
         ctx.metric(self.name, segments=len(segments), sites=len(scored))

@@ -1,0 +1,59 @@
+"""The zero-training perceive stage on synthetic overhead frames: a camera 1 m above a bin floor, looking
+straight down, boxes on the floor (base frame z up, metres)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from binpick.cell.description import BinRegion
+from binpick.cell.interface import Frame
+from binpick.geometry.camera import CameraIntrinsics
+from binpick.perception.depth_segments import DepthSegmentConfig
+from binpick.perception.suction_seal import SealConfig
+from binpick.pipeline.avoid import AvoidConfig, AvoidList
+from binpick.pipeline.stages import StageContext
+from binpick.stages.depth_suction import HEIGHT_BAND_M, DepthSuction
+
+BIN = BinRegion((0.0, 0.0), (0.5, 0.4), 0.0, 0.15)
+T_BASE_CAMERA = np.array([[1.0, 0, 0, 0], [0, -1.0, 0, 0], [0, 0, -1.0, 1.0], [0, 0, 0, 1.0]])
+
+
+def _frame(boxes, tilt_deg: float = 0.0, noise_m: float = 0.0) -> Frame:
+    """Boxes ``(x, y, size, height)`` (metres, base frame), their tops tilted by ``tilt_deg`` about x."""
+    intr = CameraIntrinsics(480, 360, 450.0, 450.0, 239.5, 179.5)
+    v, u = np.mgrid[0:intr.height, 0:intr.width]
+    rx, ry = (u - intr.cx) / intr.fx, -(v - intr.cy) / intr.fy  # base-frame x, y per metre down
+    depth = np.ones((intr.height, intr.width))
+    slope = np.tan(np.radians(tilt_deg))
+    for x, y, size, h in boxes:
+        # the top z = h + slope * (Y - y); along a ray Y = ry * (1 - z): solve for z
+        z = (h + slope * (ry - y)) / (1 + slope * ry)
+        X, Y = rx * (1 - z), ry * (1 - z)
+        inside = (np.abs(X - x) < size / 2) & (np.abs(Y - y) < size / 2)
+        depth = np.where(inside, np.minimum(depth, 1 - z), depth)
+    if noise_m:
+        depth = depth + np.random.default_rng(0).normal(0.0, noise_m, depth.shape)
+    return Frame("overhead", np.zeros((intr.height, intr.width, 3), np.uint8), depth.astype(np.float32), intr,
+                 T_BASE_CAMERA, 0.0)
+
+
+def _stage(**kw) -> DepthSuction:
+    return DepthSuction(DepthSegmentConfig(), SealConfig(sites_per_segment=3, min_score=0.05), BIN, **kw)
+
+
+def test_the_highest_part_comes_first():
+    frame = _frame([(-0.1, 0.0, 0.08, 0.03), (0.1, 0.0, 0.08, 0.06)])
+    cands = _stage().perceive([frame], StageContext(None, AvoidList(AvoidConfig())))
+    assert cands and cands[0].point_base_m[2] == pytest.approx(0.06, abs=0.004)
+    assert cands[-1].point_base_m[2] == pytest.approx(0.03, abs=0.004)
+
+
+def test_within_a_tilted_part_the_seal_orders_the_sites_not_their_height():
+    # a face tilted 8 degrees, its middle on a height band's edge: its sites lie in two bands by their own height
+    frame = _frame([(0.0, 0.0, 0.10, 0.045)], tilt_deg=8.0, noise_m=0.0008)
+    cands = _stage().perceive([frame], StageContext(None, AvoidList(AvoidConfig())))
+    assert len(cands) >= 2
+    assert len({round(float(c.point_base_m[2]) / HEIGHT_BAND_M) for c in cands}) >= 2  # the case in point
+    scores = [c.score for c in cands]
+    assert scores == sorted(scores, reverse=True)
