@@ -172,6 +172,8 @@ def group_stats(episodes: list[dict], onboarding_s: float | None, manual_labels:
     sim_s = sum(e["sim_s"] for e in episodes)
     cycles = sum(e["cycles"] for e in episodes)
     ms = _cycles_perception_ms(episodes)
+    judged = [bool(r["class_correct"]) for e in episodes for r in e["records"]
+              if r["executed"] and r["success"] and r.get("class_correct") is not None]
     return {
         "bins": len(episodes), "parts": s["parts"], "attempts": s["attempts"], "picked": s["picked"],
         "success_rate": s["success_rate"], "clearance": s["in_tray"] / s["parts"] if s["parts"] else None,
@@ -183,6 +185,8 @@ def group_stats(episodes: list[dict], onboarding_s: float | None, manual_labels:
         "failure_reasons": s["failure_reasons"], "leftover_reasons": s["leftover_reasons"],
         "stop_reasons": s["stop_reasons"], "lost": s["lost"], "remaining": s["remaining"],
         "workspace_violations": s["workspace_violations"],
+        # recipes that sort by class: the share of the delivered parts put in their class's slot
+        "sorting_accuracy": sum(judged) / len(judged) if judged else None,
     }
 
 

@@ -179,4 +179,6 @@ def scorers_for(recipe: str, cell: SimCell, models: object, cfg: object) -> list
         return [PoseScorer(cell)]
     if recipe == "selfsup-grasp":
         return [ClassScorer(cell, models.class_of_part)]  # type: ignore[attr-defined]
+    if recipe == "binpick" and getattr(models, "unet", None) is not None:  # learned mode sorts by class
+        return [ClassScorer(cell, models.unet.class_of_part)]  # type: ignore[attr-defined]
     return [PartScorer(cell)]
