@@ -1,8 +1,11 @@
-"""``binpick demo``: the main job. binpick's own recipe empties a mixed bin with no training.
+"""``binpick demo``: the main job. binpick's own recipe empties a mixed bin with no training, then learns
+the parts from their meshes and sorts a second bin by class.
 
 camera calibration and the empty bin's reference depth (the cell's set-up, cached) → class-agnostic depth
 segments and seal-scored suction sites → the recipe empties a 12-part mixed bin → a summary table here and
-``runs/<time>/report.html``. ``--recipe two-level`` runs seed 000's recipe instead (photos → synthesis →
+``runs/<time>/report.html``; then learned mode (a small U-Net taught from the parts' meshes rendered in the
+cell, about two minutes, cached) empties another bin into the tray's class slots → ``runs/<time>/learned/``
+(``--no-learned`` skips it). ``--recipe two-level`` runs seed 000's recipe instead (photos → synthesis →
 training of both networks, cached after the first run).
 """
 
@@ -33,6 +36,8 @@ def demo(
     light: Annotated[str, typer.Option("--light", help="Light preset of the bin: strong, weak or mixed.")] = "mixed",
     recipe: Annotated[str, typer.Option("--recipe", help="binpick (no training) or two-level (seed 000).")] = "binpick",
     out: Annotated[Path | None, typer.Option("--out", help="Run folder (default runs/<time>).")] = None,
+    learned: Annotated[bool, typer.Option("--learned/--no-learned", help="binpick: then learned mode, sorting a "
+                                                                         "second bin by class.")] = True,
 ) -> None:
     """Empty a mixed bin with binpick's own recipe (no training); ``--recipe two-level`` onboards a part from
     photos, trains both networks and empties a bin with seed 000's recipe."""
@@ -42,12 +47,12 @@ def demo(
         raise UnknownNameError("demo recipe", recipe, ("binpick", "two-level"))
     out = out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
     if recipe == "binpick":
-        _binpick_demo(parts, tuple(part or DEMO_MIX), seed, light, out)
+        _binpick_demo(parts, tuple(part or DEMO_MIX), seed, light, out, learned)
     else:
         _two_level_demo(parts, (part or [DEMO_PART])[0], seed, light, out)
 
 
-def _binpick_demo(parts: int, kinds: tuple[str, ...], seed: int, light: str, out: Path) -> None:
+def _binpick_demo(parts: int, kinds: tuple[str, ...], seed: int, light: str, out: Path, learned: bool = True) -> None:
     ensure_offscreen_gl()
     from binpick.bench.scorers import PartScorer
     from binpick.cell.sim.cell import SimCell
@@ -87,6 +92,38 @@ def _binpick_demo(parts: int, kinds: tuple[str, ...], seed: int, light: str, out
     report = write_pick_report(out, result, {"overhead_candidates": overlay(frame, candidates, records)}, timings,
                                "binpick demo: binpick's own recipe", line)
     _print_table(result, "binpick picking", (("seal score", "score", "{:.2f}"), ("tilt °", "tilt_deg", "{:.0f}")))
+    results.print(f"{line}, total {time.perf_counter() - t0:.0f} s\nreport: {report}")
+    if learned:
+        _learned_demo(cfg, seed, out / "learned", t0)
+
+
+def _learned_demo(cfg, seed: int, out: Path, t0: float) -> None:
+    """Learned mode on the same cell and parts: onboarding (rendered bins → U-Net), then a bin sorted by class."""
+    from binpick.bench.scorers import ClassScorer
+    from binpick.recipes.binpick import BinpickConfig, build_pipeline, onboard
+    from binpick.recipes.report import write_pick_report
+    from binpick.wiring.sim import sim_workcell
+
+    recipe = BinpickConfig(mode="learned")
+    say = lambda m: console.print(f"[cyan]step:[/] {m}")  # noqa: E731
+    results.rule("[bold]binpick demo: learned mode, sorting by class (taught from the parts' meshes)")
+    t1 = time.perf_counter()
+    models = onboard(sim_workcell(cfg), recipe, cfg.parts, say)
+    timings = {"learned onboarding (bins rendered in the cell, U-Net training; cached)": time.perf_counter() - t1}
+    t2 = time.perf_counter()
+    bin_cfg = dataclasses.replace(cfg, seed=seed + 1)
+    say(f"picking a second bin (seed {seed + 1}) into the tray's slots: {', '.join(models.unet.class_names)}")
+    result = _pick_one_bin("binpick", bin_cfg, recipe, lambda cell: build_pipeline(cell, models, recipe),
+                           lambda cell: [ClassScorer(cell, models.unet.class_of_part)], out)
+    timings["picking"] = time.perf_counter() - t2
+    s = result["summary"]
+    judged = [r["class_correct"] for r in result["records"] if r["executed"] and r["success"]
+              and r.get("class_correct") is not None]
+    line = (f"picked {s['picked']}/{s['attempts']} ({percent(s['success_rate'])}), left in bin {s['remaining']}, "
+            f"in their class's slot {sum(judged)}/{len(judged)}, stopped: {result['stop_reason']}, "
+            f"onboarding {timings[next(iter(timings))]:.0f} s")
+    report = write_pick_report(out, result, {}, timings, "binpick demo: learned mode, sorted by class", line)
+    _print_table(result, "binpick learned mode", (("class", "class_name", "{}"), ("right slot", "class_correct", "{}")))
     results.print(f"{line}, total {time.perf_counter() - t0:.0f} s\nreport: {report}")
 
 

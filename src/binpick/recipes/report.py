@@ -136,7 +136,8 @@ def write_report(run_dir: Path, models, result: dict, overlays: dict[str, np.nda
 
 def write_pick_report(run_dir: Path, result: dict, overlays: dict[str, np.ndarray], timings: dict[str, float],
                       title: str, summary: str) -> Path:
-    """``run_dir/report.html`` of a run that learnt nothing: its summary, step times, overlays and picks."""
+    """``run_dir/report.html`` of a run with no trained model to picture: its summary, step times, overlays and
+    picks."""
     run_dir = Path(run_dir)
     assets = run_dir / "assets"
     for name, rgb in overlays.items():
