@@ -99,6 +99,12 @@ def test_quick_config_is_small_and_overridable():
     full = PoseHierarchyBenchConfig()
     assert full.episodes * full.parts_per_bin >= 100 and full.recipe.onboarding.pose_capture.n_samples == 1726
     assert apply_overrides(q, ["episodes=1", "recipe.controller.delta_m=0.35"]).recipe.controller.delta_m == 0.35
+    both = apply_overrides(q, ["cameras.models=truth", "onboard_cameras=calibrated"])
+    assert both.cameras.models == "truth" and both.onboard_cameras == "calibrated"
+    from binpick.errors import UnknownNameError
+
+    with pytest.raises(UnknownNameError, match="calibrated, same, truth"):
+        apply_overrides(q, ["onboard_cameras=measured"])
 
 
 def test_surface_samples_cover_the_faces():

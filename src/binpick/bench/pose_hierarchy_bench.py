@@ -100,6 +100,10 @@ class PoseHierarchyBenchConfig:
         lights: picking bins draw their light from these.
         seed: the picking bins' seeds derive from it.
         recipe: the recipe's configuration (onboarding included).
+        cameras: the camera models the picking cells report (calibrated, as a real cell, or the truth).
+        onboard_cameras: the camera models the onboarding cell reported: ``"same"`` as ``cameras``, or
+            ``"calibrated"`` / ``"truth"``, so one model set is measured under both (``--set
+            cameras.models=truth --set onboard_cameras=calibrated`` reuses the calibrated onboarding).
     """
 
     part: str = DEFAULT_PART
@@ -120,8 +124,14 @@ class PoseHierarchyBenchConfig:
     stops: StopBenchConfig = field(default_factory=StopBenchConfig)
     recipe: PoseHierarchyRecipeConfig = field(default_factory=PoseHierarchyRecipeConfig)
     cameras: CameraModelsConfig = field(default_factory=CameraModelsConfig)  # calibrated or the simulator's own
+    onboard_cameras: Literal["same", "calibrated", "truth"] = "same"
 
     def __post_init__(self) -> None:
+        if self.onboard_cameras not in ("same", "calibrated", "truth"):
+            from binpick.errors import UnknownNameError
+
+            raise UnknownNameError("onboarding camera models (onboard_cameras)", self.onboard_cameras,
+                                   ("same", "calibrated", "truth"))
         if self.episodes < 1 or not 1 <= self.parts_per_bin <= 20:
             raise ConfigError(f"episodes must be >= 1 and parts_per_bin in 1..20 (flat slots in the bin), got "
                               f"{self.episodes}, {self.parts_per_bin}")
@@ -261,7 +271,11 @@ def run_pose_hierarchy_bench(cfg: PoseHierarchyBenchConfig, say: Say = lambda _m
     t0 = time.perf_counter()
     stage = on_stage or (lambda _r: None)
     cell_cfg = with_camera_models(SimCellConfig(parts=(cfg.part,)), cfg.cameras, say)
-    prep = reporting(cell_cfg.calibration)
+    prep = reporting(cell_cfg.calibration)  # the picking cells' camera models
+    if cfg.onboard_cameras != "same" and cfg.onboard_cameras != cfg.cameras.models:
+        say(f"onboarding with the {cfg.onboard_cameras} camera models, picking with the {cfg.cameras.models} ones")
+        cell_cfg = with_camera_models(SimCellConfig(parts=(cfg.part,)),
+                                      dataclasses.replace(cfg.cameras, models=cfg.onboard_cameras), say)
     onb = cfg.recipe.onboarding
     cell = sim_workcell(cell_cfg)
     models = onboard_pose_hierarchy(cell, onb, cell_cfg.parts, say)
