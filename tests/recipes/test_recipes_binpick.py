@@ -73,3 +73,23 @@ def test_learned_mode_sorts_by_the_class_its_u_net_names(cache):
         expected = slots.get(r["class_name"], tuple(cfg.pick.place_xy_m))
         assert place == pytest.approx(expected, abs=1e-9)
         assert "class_correct" in r  # scored against the truth after the fact
+
+
+def test_jaw_mode_grasps_parts_with_no_model(cache):
+    from binpick.recipes.registry import JAW_PARTS
+    from binpick.wiring.sim import recipe_cell_config
+
+    entry = get_recipe("binpick-jaw")
+    assert entry.needs.tool_kind == "jaw" and entry.default_parts == JAW_PARTS
+    cfg = entry.config()
+    cell_cfg = recipe_cell_config(SimCellConfig(parts=JAW_PARTS, n_parts=3, seed=2), "jaw", None)
+    models = entry.onboard(sim_workcell(cell_cfg), cfg, JAW_PARTS, lambda _m: None)
+    cell = SimCell(cell_cfg)
+    cfg = dataclasses.replace(cfg, loop=dataclasses.replace(cfg.loop, max_attempts=4))
+    run = run_pipeline(cell, entry.build(cell, models, cfg), [])
+    assert run.picked >= 2, run.failure_reasons()
+    tried = [r for r in run.records if r.executed]
+    assert all(r.candidate["tool_kind"] == "jaw" for r in tried)
+    with pytest.raises(Exception, match="tool.kind=jaw"):
+        suction = SimCell(SimCellConfig(parts=PARTS, n_parts=1))
+        entry.build(suction, models, cfg)

@@ -57,7 +57,7 @@ def _tiny(name: str, cfg):
                                    controller=dataclasses.replace(cfg.controller, max_align_iterations=2))
     if name == "selfsup-grasp":
         return dataclasses.replace(cfg, onboarding=SELFSUP, n_patches=20, score_threshold=0.0, loop=short(cfg.loop))
-    if name == "binpick":  # no training: its onboarding is the empty bin's reference alone
+    if name in ("binpick", "binpick-jaw"):  # no training: its onboarding is the empty bin's reference alone
         return dataclasses.replace(cfg, loop=short(cfg.loop))
     if name == "watershed-stereo":
         return dataclasses.replace(cfg, watershed=dataclasses.replace(cfg.watershed, onboarding=UNET,

@@ -79,10 +79,12 @@ class JawGraspConfig:
 @dataclass(frozen=True, eq=False)
 class JawGrasp:
     """A planned grasp: ``T_pre`` (stand-off) and ``T_grasp`` (finger tips at the grasp depth), both
-    ``(4, 4)`` ``T_base_tool``, closing along their x axis."""
+    ``(4, 4)`` ``T_base_tool``, closing along their x axis; the jaws open to ``opening_m`` for the descent
+    (None: the whole stroke)."""
 
     T_pre: np.ndarray
     T_grasp: np.ndarray
+    opening_m: float | None = None
 
 
 def closing_axis(theta_rad: float, uv_px: np.ndarray, intr: CameraIntrinsics, T_base_camera: np.ndarray,
@@ -113,11 +115,12 @@ def jaw_grasp_pose(point_m: np.ndarray, tool_z: np.ndarray, closing: np.ndarray)
 
 
 def plan_jaw_grasp(cell: Cell, surface_m: np.ndarray, tool_z: np.ndarray, closing: np.ndarray, floor_z_m: float,
-                   cfg: JawGraspConfig) -> JawGrasp | None:
+                   cfg: JawGraspConfig, opening_m: float | None = None) -> JawGrasp | None:
     """A reachable, workspace-safe grasp at the surface point ``surface_m``: the tips
     ``depth_below_surface_m`` past it along ``tool_z`` (no lower than ``floor_clearance_m`` over the
     floor), the stand-off ``approach_m`` back; the grasp turned half a turn about its axis when that is
-    what the arm reaches (the same grasp for two symmetric fingers). None when neither is."""
+    what the arm reaches (the same grasp for two symmetric fingers); the jaws opened to ``opening_m`` (None:
+    fully). None when neither is."""
     z = np.asarray(tool_z, float) / np.linalg.norm(tool_z)
     tip = np.asarray(surface_m, float) + cfg.depth_below_surface_m * z
     lowest = floor_z_m + cfg.floor_clearance_m
@@ -133,7 +136,7 @@ def plan_jaw_grasp(cell: Cell, surface_m: np.ndarray, tool_z: np.ndarray, closin
         lift[2, 3] += cfg.lift_m
         route = np.vstack([segment_points(T_pre[:3, 3], T_grasp[:3, 3]), segment_points(T_grasp[:3, 3], lift[:3, 3])])
         if cell.workspace.violation(route) is None:
-            return JawGrasp(T_pre, T_grasp)
+            return JawGrasp(T_pre, T_grasp, opening_m)
     return None
 
 
@@ -142,7 +145,10 @@ def grasp_and_lift(cell: Cell, grasp: JawGrasp, cfg: JawGraspConfig) -> PickOutc
     self-supervised label). ``success`` means held; the part stays in the jaws."""
     t0 = cell.time_s()
     try:
-        cell.open_jaws()
+        if grasp.opening_m is None:
+            cell.open_jaws()
+        else:
+            cell.set_jaw_opening(grasp.opening_m)
         cell.move_tool_until_contact(grasp.T_grasp, cfg.descend_speed_m_s, cfg.guard_force_n)
         cell.close_jaws()
         up = cell.tool_pose()

@@ -116,9 +116,19 @@ def _binpick() -> dict:
             "files": lambda _model, cfg: depth_suction_stage(None, None, cfg)}
 
 
+def _binpick_jaw() -> dict:
+    from binpick.recipes.binpick_jaw import BinpickJawConfig, build_pipeline, onboard
+
+    return {"config_type": BinpickJawConfig, "build": build_pipeline, "onboard": onboard}
+
+
 RECIPES: dict[str, RecipeEntry] = {
     "binpick": RecipeEntry("binpick", "ours", "no training: class-agnostic depth segments, seal-scored suction "
                            "sites, uncovered and highest first, suction", **_binpick()),
+    "binpick-jaw": RecipeEntry("binpick-jaw", "ours", "binpick's jaw mode, no training: class-agnostic depth "
+                               "segments closed across their narrow side where the depth shows room for the "
+                               "fingers, parallel jaws", default_parts=JAW_PARTS, needs=CellNeeds("jaw"),
+                               **_binpick_jaw()),
     "two-level": RecipeEntry("two-level", "000", "CFN locator on the overhead image, U-Net on the wrist pair, "
                              "stereo servo, suction", **_two_level()),
     "unet-watershed": RecipeEntry("unet-watershed", "002", "5-class U-Net on the overhead RGB-D image, distance "

@@ -27,9 +27,38 @@ from binpick.perception.suction_seal import SealConfig, suction_sites
 from binpick.pipeline.candidate import Candidate
 from binpick.pipeline.stages import StageContext
 
-__all__ = ["DepthSuction", "HEIGHT_BAND_M"]
+__all__ = ["DepthSuction", "SegmentedScene", "HEIGHT_BAND_M"]
 
 HEIGHT_BAND_M = 0.01  # heights within a band are ties, broken by the seal score
+
+
+@dataclass(frozen=True, eq=False)
+class SegmentedScene:
+    """A frame's bin cut into surfaces (:meth:`DepthSuction.scene`).
+
+    Attributes:
+        labels: ``(h, w)`` segment ids over the worked window (of the strided depth image).
+        segments: the surfaces.
+        xyz: ``(h, w, 3)`` smoothed camera-frame points of the window, metres (NaN at holes).
+        intr: the window's intrinsics.
+        box: ``(row0, row1, col0, col1)``, the window in the strided image.
+        stride_px: the stride; ``depth_shape`` the strided image's shape, ``full_shape`` the depth image's.
+        covered: per segment label, the labels of the segments lying on it.
+    """
+
+    labels: np.ndarray
+    segments: list
+    xyz: np.ndarray
+    intr: object
+    box: tuple[int, int, int, int]
+    stride_px: int
+    depth_shape: tuple[int, ...]
+    full_shape: tuple[int, ...]
+    covered: dict
+
+    def mask(self, segment) -> np.ndarray:
+        """``segment``'s pixels in the full depth image."""
+        return _pasted(segment.mask, self.box, self.depth_shape, self.stride_px, self.full_shape)
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,8 +108,9 @@ class DepthSuction:
             self._supports[key] = plane, completed_reference(empty, intr, plane)
         return self._supports[key]
 
-    def perceive(self, frames: Sequence[Frame], ctx: StageContext) -> list[Candidate]:
-        frame = frames[0]
+    def scene(self, frame: Frame) -> SegmentedScene:
+        """``frame``'s bin cut into class-agnostic surfaces (the work shared by every depth-only perceive
+        stage): on every ``stride_px``-th pixel, within the bin's window, against the empty bin."""
         if frame.depth_m is None:
             raise ConfigError(f"stage {self.name} needs a depth image; camera {frame.camera!r} gives none "
                               "(give it depth images, or use an RGB-D camera)")
@@ -102,8 +132,14 @@ class DepthSuction:
         labels, segments, _plane, xyz = segment_depth(
             depth[win], crop_intrinsics(intr, box), self.segments, None if region is None else region[win],
             None if empty is None else empty[win], support, None if edges is None else edges[win])
-        covered = covered_by(labels, segments, xyz)
-        intr = crop_intrinsics(intr, box)
+        return SegmentedScene(labels, segments, xyz, crop_intrinsics(intr, box), box, st, depth.shape, full.shape,
+                              covered_by(labels, segments, xyz))
+
+    def perceive(self, frames: Sequence[Frame], ctx: StageContext) -> list[Candidate]:
+        frame = frames[0]
+        sc = self.scene(frame)
+        labels, segments, xyz, intr, covered = sc.labels, sc.segments, sc.xyz, sc.intr, sc.covered
+        st, r0, c0 = sc.stride_px, sc.box[0], sc.box[2]
         R, t = frame.T_base_camera[:3, :3], frame.T_base_camera[:3, 3]
         scored = []
         cos_max = float(np.cos(np.radians(self.max_tilt_deg)))
@@ -124,8 +160,7 @@ class DepthSuction:
                 scored.append((bool(covered[seg.label]), -round(height / HEIGHT_BAND_M), -site.score, p, n, site, seg))
         scored.sort(key=lambda s: s[:3])
         ctx.metric(self.name, segments=len(segments), sites=len(scored))
-        return [Candidate.suction(p, n, self.name, score=site.score, camera=frame.camera,
-                                  mask=_pasted(seg.mask, box, depth.shape, st, full.shape),
+        return [Candidate.suction(p, n, self.name, score=site.score, camera=frame.camera, mask=sc.mask(seg),
                                   extras={"uv_px": ((site.uv_px[0] + c0) * st, (site.uv_px[1] + r0) * st),
                                           "point_camera_m": site.point_camera_m,
                                           "normal_camera": site.normal_camera, "covered": cov,

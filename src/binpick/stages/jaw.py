@@ -24,7 +24,8 @@ class JawPick:
     the grip, carry to the tray; the arm goes home after every grasp (out of the overhead camera's view).
 
     A candidate already planned by :class:`~binpick.stages.grasp_instances.ReachableGrasp` carries its plan
-    (``extras["jaw_grasp"]``); else the grasp is planned here (the floor height bounds the finger tips)."""
+    (``extras["jaw_grasp"]``); else the grasp is planned here (the floor height bounds the finger tips; the
+    jaws open to the candidate's ``extras["opening_m"]`` when it says one, else fully)."""
 
     cfg: JawGraspConfig
     floor_z_m: float
@@ -37,8 +38,10 @@ class JawPick:
         if candidate.closing_base is None:
             raise ConfigError(f"stage {self.name} needs a candidate with a closing axis (a jaw grasp); stage "
                               f"{candidate.stage!r} gave none")
+        opening = candidate.extras.get("opening_m")
         return plan_jaw_grasp(ctx.need_cell(self.name), candidate.point_base_m, candidate.approach_base,
-                              candidate.closing_base, self.floor_z_m, self.cfg)
+                              candidate.closing_base, self.floor_z_m, self.cfg,
+                              None if opening is None else float(opening))
 
     def execute(self, candidate: Candidate, plan: object, ctx: StageContext) -> PickOutcome:
         cell = ctx.need_cell(self.name)
