@@ -8,7 +8,8 @@ from binpick.cli.main import app
 def test_unknown_recipe_lists_the_valid_ones(tmp_path):
     r = CliRunner().invoke(app, ["run", "--recipe", "nope", "--json", str(tmp_path / "o.json")])
     assert r.exit_code == 2
-    assert "valid recipes: binpick, pose-hierarchy, selfsup-grasp, two-level, unet-watershed" in r.output
+    assert ("valid recipes: binpick, binpick-jaw, pose-hierarchy, selfsup-grasp, two-level, unet-watershed, "
+            "watershed-stereo") in r.output
 
 
 def test_unknown_recipe_setting_is_named(tmp_path, monkeypatch):

@@ -138,7 +138,8 @@ def test_a_synthesis_that_would_not_fit_on_the_disk_is_refused_before_writing(tm
 
     assert estimated_bytes(2400, [], (256, 256)) == pytest.approx(2400 * 256 * 256 * 1.1, rel=1e-6)
     assert estimated_bytes(10, [(640, 480), (320, 240)], None) == int(10 * (640 * 480 + 320 * 240) / 2 * 1.1)
-    with pytest.raises(ConfigError, match="--samples"):
-        check_disk(tmp_path / "not" / "yet", 10**18)
+    with pytest.raises(ConfigError, match="fewer samples") as e:
+        check_disk(tmp_path / "not" / "yet", 10**18, 1000)
+    assert e.value.hint.key == "samples" and e.value.hint.scope == "synthesis"
     assert not (tmp_path / "not").exists()
     assert check_disk(tmp_path, 1000) > 1000

@@ -13,7 +13,7 @@ from binpick.errors import CalibrationError
 export_app = typer.Typer(help="Export datasets for other tools.", no_args_is_help=True)
 
 
-@friendly_errors(options={("synthesis", "no_distortion"): "--no-distortion"})
+@friendly_errors(options={("synthesis", "no_distortion"): "--no-distortion", ("synthesis", "samples"): "--samples"})
 def synth(
     photos: Annotated[Path, typer.Option("--photos", help="Photo folder (from `binpick photos` or your camera).")],
     out: Annotated[Path, typer.Option("--out", help="Dataset folder (an interrupted run resumes).")],

@@ -29,9 +29,10 @@ def estimated_bytes(n_samples: int, sizes_px: list[tuple[int, int]], image_size:
     return int(n_samples * px * BYTES_PER_PIXEL)
 
 
-def check_disk(out: Path, need_bytes: int) -> int:
+def check_disk(out: Path, need_bytes: int, n_samples: int | None = None) -> int:
     """The free bytes where ``out`` is written; raises ConfigError, before anything is written, when
-    ``need_bytes`` would not fit in them (with 5 % to spare)."""
+    ``need_bytes`` (of ``n_samples`` samples, if known) would not fit in them (with 5 % to spare); its hint
+    is the ``samples`` count that would."""
     import shutil
 
     from binpick.errors import ConfigError
@@ -41,8 +42,10 @@ def check_disk(out: Path, need_bytes: int) -> int:
         where = where.parent
     free = shutil.disk_usage(where).free
     if need_bytes * 1.05 > free:
+        fit = int(free / 1.05 / (need_bytes / n_samples)) if n_samples else 0
         raise ConfigError(f"synthesis needs about {need_bytes / 1e9:.2f} GB but {where} has {free / 1e9:.2f} GB "
-                          "free: ask for fewer images (--samples N) or write elsewhere (--out)")
+                          f"free: ask for fewer samples (about {fit:,} fit) or write the dataset to another disk",
+                          setting=("samples", str(max(fit, 1))), scope="synthesis")
     return free
 
 
@@ -89,7 +92,7 @@ def synthesize_from_photos(photos: Path, out: Path, level: int, camera: CameraIn
                 if img is not None:
                     sizes.append((img.shape[1], img.shape[0]))
         need = estimated_bytes(n_keep, sizes, config.image_size)
-        free = check_disk(out, need)
+        free = check_disk(out, need, n_keep)
         say(f"writing {n_keep:,} samples (of {n_total:,} combinations): about {need / 1e6:,.0f} MB, "
             f"{free / 1e9:,.1f} GB free")
     report = synthesize(out, inputs.backgrounds, inputs.parts, view_size_m=inputs.view_size_m, camera=camera,
