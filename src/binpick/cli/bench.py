@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated
 
@@ -75,6 +77,9 @@ def models(
     results.print(f"→ {json_out}")
 
 
+OnboardingSeedsOpt = Annotated[int, typer.Option(
+    "--onboarding-seeds", help="Repeat onboarding and the measurements this many times, each onboarding with "
+                               "its own seeds: every figure as mean, min and max, Wilson 95 % intervals.")]
 CellFileOpt = Annotated[Path | None, typer.Option(
     "--cell", help="A cell.yaml: the camera models its calibration files give are the ones the cell reports "
                    "(instead of calibrating in the cell); the bench's own parts and scenes stay.")]
@@ -133,23 +138,19 @@ def two_level(
     overrides: Annotated[list[str] | None, typer.Option(
         "--set", help="Override a bench config field, e.g. --set table1_trials=10.")] = None,
     cell_file: CellFileOpt = None,
+    onboarding_seeds: OnboardingSeedsOpt = 1,
 ) -> None:
     """Seed 000 in the cell: Table 1 (datasets A–D × light), Fig 9, Fig 11 F1, §4.3 picks."""
     ensure_offscreen_gl()
     import dataclasses
 
-    from binpick.atomic_io import write_json_atomic
-    from binpick.bench.two_level_bench import TwoLevelBenchConfig, run_two_level_bench
-    from binpick.bench.two_level_tables import markdown_tables, write_bench_report
+    from binpick.bench import two_level_bench, two_level_tables
     from binpick.config_override import apply_overrides
 
-    cfg = TwoLevelBenchConfig.quick() if quick else TwoLevelBenchConfig()
+    cfg = two_level_bench.TwoLevelBenchConfig.quick() if quick else two_level_bench.TwoLevelBenchConfig()
     cfg = apply_overrides(dataclasses.replace(cfg, part=part), _with_cell_file(overrides, cell_file))
-    result = run_two_level_bench(cfg, lambda m: console.print(f"[cyan]{m}"))
-    write_json_atomic(json_out, result)
-    md, report = write_bench_report(result, json_out.parent)
-    results.print(markdown_tables(result))
-    results.print(f"{result['seconds']:.0f} s → {json_out}, {md}, {report}")
+    _write_bench(json_out, cfg, onboarding_seeds, two_level_bench.PAPER, two_level_tables,
+                 lambda c, _partial: two_level_bench.run_two_level_bench(c, lambda m: console.print(f"[cyan]{m}")))
 
 
 @bench_app.command("unet-watershed")
@@ -160,10 +161,12 @@ def unet_watershed(
     overrides: Annotated[list[str] | None, typer.Option(
         "--set", help="Override a bench config field, e.g. --set pick_episodes=4.")] = None,
     cell_file: CellFileOpt = None,
+    onboarding_seeds: OnboardingSeedsOpt = 1,
 ) -> None:
     """Seed 002 in the cell: validation/test mean IoU, Table 2 instance F1, pick-point error, picks, sorting,
     and the same against the number of training images."""
-    _run_staged_bench(json_out, "unet_watershed", "UNetWatershedBenchConfig", quick, _with_cell_file(overrides, cell_file))
+    _run_staged_bench(json_out, "unet_watershed", "UNetWatershedBenchConfig", quick, _with_cell_file(overrides, cell_file),
+                      onboarding_seeds)
 
 
 @bench_app.command("pose-hierarchy")
@@ -175,10 +178,12 @@ def pose_hierarchy(
     overrides: Annotated[list[str] | None, typer.Option(
         "--set", help="Override a bench config field, e.g. --set episodes=4.")] = None,
     cell_file: CellFileOpt = None,
+    onboarding_seeds: OnboardingSeedsOpt = 1,
 ) -> None:
     """Seed 001 in the cell: success with horizontal and with inclined parts, selection phase, eq (7.1),
     missed occlusions, pose errors, per-model ms / memory / training time, HOG time."""
-    _run_staged_bench(json_out, "pose_hierarchy", "PoseHierarchyBenchConfig", quick, _with_cell_file(overrides, cell_file))
+    _run_staged_bench(json_out, "pose_hierarchy", "PoseHierarchyBenchConfig", quick, _with_cell_file(overrides, cell_file),
+                      onboarding_seeds)
 
 
 @bench_app.command("selfsup-grasp")
@@ -190,17 +195,20 @@ def selfsup_grasp(
     overrides: Annotated[list[str] | None, typer.Option(
         "--set", help="Override a bench config field, e.g. --set test_scenes=4.")] = None,
     cell_file: CellFileOpt = None,
+    onboarding_seeds: OnboardingSeedsOpt = 1,
 ) -> None:
     """Seed 003 in the cell: Table 3 (sampling methods), Table 4 (patches vs errors and time), mask AP,
     grasp success in cluttered bins."""
-    _run_staged_bench(json_out, "selfsup_grasp", "SelfSupGraspBenchConfig", quick, _with_cell_file(overrides, cell_file))
+    _run_staged_bench(json_out, "selfsup_grasp", "SelfSupGraspBenchConfig", quick, _with_cell_file(overrides, cell_file),
+                      onboarding_seeds)
 
 
-def _run_staged_bench(json_out: Path, recipe: str, config_class: str, quick: bool, overrides: list[str] | None) -> None:
+def _run_staged_bench(json_out: Path, recipe: str, config_class: str, quick: bool, overrides: list[str] | None,
+                      onboarding_seeds: int = 1) -> None:
     """Run the bench of ``recipe`` (``binpick.bench.<recipe>_bench``: ``config_class`` with its ``quick()``,
-    ``run_<recipe>_bench``; ``<recipe>_tables``: ``markdown_tables``, ``write_bench_report``), keeping the
-    partial result beside ``json_out`` while it runs (a long run that stops keeps what it measured),
-    then the JSON, markdown and page."""
+    ``run_<recipe>_bench`` and ``PAPER``; ``<recipe>_tables``: ``markdown_tables``, ``write_bench_report``),
+    keeping the partial result beside ``json_out`` while it runs (a long run that stops keeps what it
+    measured), then the JSON, markdown and page."""
     import importlib
 
     from binpick.atomic_io import write_json_atomic
@@ -211,14 +219,65 @@ def _run_staged_bench(json_out: Path, recipe: str, config_class: str, quick: boo
     tables = importlib.import_module(f"binpick.bench.{recipe}_tables")
     cls = getattr(bench, config_class)
     cfg = apply_overrides(cls.quick() if quick else cls(), list(overrides or []))
+    run = getattr(bench, f"run_{recipe}_bench")
+    _write_bench(json_out, cfg, onboarding_seeds, getattr(bench, "PAPER", None), tables,
+                 lambda c, partial: run(c, lambda m: console.print(f"[cyan]{m}"),
+                                        on_stage=lambda r: write_json_atomic(partial, r)))
+
+
+def _write_bench(json_out: Path, cfg, onboarding_seeds: int, paper: dict | None, tables,
+                 run: Callable[[object, Path], dict]) -> None:
+    """``run(config, partial_path)`` once, or once per onboarding (``--onboarding-seeds K``: onboarding ``k``
+    draws its seeds ``k`` strides on, and its result is kept as ``<json>.onboarding<k>.json``, so a stopped
+    series resumes with the next); then the JSON (the means, and ``over_onboardings``), markdown and page."""
+    import json
+
+    from binpick.atomic_io import write_bytes_atomic, write_json_atomic
+    from binpick.bench.onboarding_seeds import over_onboardings, reseeded, spread_table
+    from binpick.errors import ConfigError
+
+    if onboarding_seeds < 1:
+        raise ConfigError(f"onboarding seeds must be at least 1, got {onboarding_seeds}", setting=(
+            "onboarding_seeds", "3"), scope="bench")
     partial = json_out.with_name(json_out.stem + ".partial.json")
-    result = getattr(bench, f"run_{recipe}_bench")(cfg, lambda m: console.print(f"[cyan]{m}"),
-                                                    on_stage=lambda r: write_json_atomic(partial, r))
+    if onboarding_seeds == 1:
+        result = run(cfg, partial)
+    else:
+        runs, files = [], []
+        for k in range(onboarding_seeds):
+            cfg_k = reseeded(cfg, k)
+            path = json_out.with_name(f"{json_out.stem}.onboarding{k}.json")
+            want = json.loads(json.dumps(dataclasses.asdict(cfg_k), default=str))
+            prior = _read_json(path)
+            if prior is not None and json.loads(json.dumps(prior.get("config"), default=str)) == want:
+                console.print(f"[cyan]onboarding {k + 1}/{onboarding_seeds}: kept from {path}")
+                runs.append(prior)
+            else:
+                console.print(f"[cyan]onboarding {k + 1}/{onboarding_seeds}: its seeds moved by {k} strides")
+                runs.append(run(cfg_k, partial))
+                write_json_atomic(path, runs[-1])
+            files.append(str(path))
+        result = over_onboardings(runs, files)
+        result["seconds"] = sum(float(r.get("seconds", 0.0)) for r in runs)
     write_json_atomic(json_out, result)
     partial.unlink(missing_ok=True)
     md, report = tables.write_bench_report(result, json_out.parent)
-    results.print(tables.markdown_tables(result))
+    text = tables.markdown_tables(result)
+    if onboarding_seeds > 1:
+        extra = spread_table(result, paper)
+        write_bytes_atomic(Path(md), (Path(md).read_text() + "\n" + extra).encode())
+        text += "\n" + extra
+    results.print(text)
     results.print(f"{result['seconds']:.0f} s → {json_out}, {md}, {report}")
+
+
+def _read_json(path: Path) -> dict | None:
+    import json
+
+    try:
+        return json.loads(path.read_text()) if path.exists() else None
+    except (OSError, ValueError):
+        return None
 
 
 @bench_app.command("compare")
