@@ -45,3 +45,7 @@ def test_markdown_tables_put_the_paper_beside_ours():
     assert "| D | 3.0 | 2.0 | 30.0 | 20.0 | 10 | x 1.9, y 1.5 |" in md
     assert "| D | 1.0 / 1.5 | – | – | – |" in md
     assert "| standard | 0.900 | 0.850 | 4 |" in md
+    assert "Paper-faithful" not in md  # no row without its trials
+    cfn = {v: {c: 0.25 for c in ("low", "strong", "mixed", "mixed+cntm")} for v in "ABCD"}
+    md = markdown_tables(res | {"paper": PAPER, "table1_cfn_alone": cfn})
+    assert "Paper-faithful row, the CFN alone" in md and "| low | 25 % / 0 % | 25 % / 0 % | 25 % / 100 % |" in md

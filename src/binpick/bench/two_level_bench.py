@@ -83,6 +83,8 @@ class TwoLevelBenchConfig:
     pick_parts: int = 9  # parts per bin: 16 × 9 = 144 parts, for ≥ 100 attempts though some stay in the bins
     seed: int = 1000  # scenes are seeded from here; the models from the onboarding seed
     other_variant_epochs: int | None = None  # locator epochs for the variants other than the recipe's (quick)
+    # the paper's own first level as a row of its own: the arm moved above the CFN's answer alone (no fine step)
+    paper_faithful: bool = True
     onboarding: OnboardingConfig = field(default_factory=OnboardingConfig)
     recipe: TwoLevelRecipeConfig = field(default_factory=TwoLevelRecipeConfig)
     stops: StopBenchConfig = field(default_factory=StopBenchConfig)  # bins run to the recipe's own stop
@@ -110,7 +112,7 @@ def run_two_level_bench(cfg: TwoLevelBenchConfig, say: Say = lambda _m: None) ->
     models = {v: onboard(work, _onboarding_for(cfg, v), base_cell.parts, say, locator_variant=v)
               for v in cfg.variants}
     say("table 1 and fig 9: first-level trials")
-    table1, errors, cfn_errors = _table1(cfg, base_cell, models, say)
+    table1, errors, cfn_errors, table1_cfn = _table1(cfg, base_cell, models, say)
     say("fig 11: second-level F1")
     f1, f1_network = _f1(cfg, base_cell, models[cfg.onboarding.variant])
     say("§4.3: picking")
@@ -122,7 +124,7 @@ def run_two_level_bench(cfg: TwoLevelBenchConfig, say: Say = lambda _m: None) ->
     stops = measure_stops(stop_parts, lambda c: build_pipeline(c, recipe_models, cfg.recipe), cfg.stops,
                           prepare_cell=prep, say=say)
     return {"stop_reasons": stops,
-        "table1": table1, "position_error_mm": errors, "cfn_position_error_mm": cfn_errors, "f1": f1,
+        "table1": table1, "table1_cfn_alone": table1_cfn, "position_error_mm": errors, "cfn_position_error_mm": cfn_errors, "f1": f1,
         "f1_network": f1_network, "picks": picks, "paper": PAPER,
         "config": dataclasses.asdict(cfg), "seconds": time.perf_counter() - t0,
         "models": {v: str(m.locator) for v, m in models.items()},
@@ -139,6 +141,7 @@ def _onboarding_for(cfg: TwoLevelBenchConfig, variant: str) -> OnboardingConfig:
 
 def _table1(cfg: TwoLevelBenchConfig, base: SimCellConfig, models: dict[str, ModelSet], say: Say):
     hits = {v: {c: [] for c in CONDITIONS} for v in cfg.variants}
+    cfn_hits = {v: {c: [] for c in CONDITIONS} for v in cfg.variants}  # the paper's first level: the CFN alone
     errs = {v: {c: [] for c in CONDITIONS} for v in cfg.variants}  # (first level, CFN alone) |dx|, |dy| in mm
     for c_i, (cond, (light, cntm)) in enumerate(CONDITIONS.items()):
         cell = SimCell(dataclasses.replace(base, light=light, contamination=cntm, seed=cfg.seed + 100 * c_i))
@@ -154,12 +157,18 @@ def _table1(cfg: TwoLevelBenchConfig, base: SimCellConfig, models: dict[str, Mod
                 _, fix = st.first_level.still_fix(ctx)
                 ok = fix is not None and st.stereo.move_above(fix.point_base_m, ctx) and _in_both_wrist_views(cell)
                 hits[v][cond].append(bool(ok))
+                if cfg.paper_faithful:
+                    cfn_ok = fix is not None and st.stereo.move_above(fix.cfn_answer_base_m, ctx) and \
+                        _in_both_wrist_views(cell)
+                    cfn_hits[v][cond].append(bool(cfn_ok))
                 if fix is not None:
                     errs[v][cond].append(np.r_[np.abs(fix.point_base_m[:2] - centre),
                                                np.abs(fix.cfn_answer_base_m[:2] - centre)] * 1000)
         say(f"  {cond}: " + ", ".join(f"{v} {np.mean(hits[v][cond]):.0%}" for v in cfg.variants))
     table1 = {v: {c: float(np.mean(h)) for c, h in hits[v].items()} for v in cfg.variants}
-    return table1, _error_table(errs, 0), _error_table(errs, 2)
+    table1_cfn = {v: {c: float(np.mean(h)) for c, h in cfn_hits[v].items() if h} for v in cfg.variants} \
+        if cfg.paper_faithful else {}
+    return table1, _error_table(errs, 0), _error_table(errs, 2), table1_cfn
 
 
 def _error_table(errs: dict[str, dict[str, list[np.ndarray]]], col: int) -> dict:

@@ -27,6 +27,13 @@ def markdown_tables(res: dict) -> str:
     for c in conds:
         out.append(f"| {c} | " + " | ".join(
             f"{_pct(res['table1'][v][c])} / {_pct(paper['table1'].get(v, {}).get(c))}" for v in res["table1"]) + " |")
+    cfn_t1 = res.get("table1_cfn_alone") or {}
+    if cfn_t1:
+        out += ["", "Paper-faithful row, the CFN alone (the paper's first level, no fine step; ours / paper):", "",
+                "| condition | " + " | ".join(cfn_t1) + " |", "|---|" + "---|" * len(cfn_t1)]
+        for c in conds:
+            out.append(f"| {c} | " + " | ".join(
+                f"{_pct(cfn_t1[v].get(c))} / {_pct(paper['table1'].get(v, {}).get(c))}" for v in cfn_t1) + " |")
     out += ["", "## Fig 9: first-level position error, mean absolute (mm)", "",
             "First level = the CFN refined by the segmenter on an overhead crop; CFN alone = the paper's first level.",
             "", "| dataset | x | y | CFN alone x | CFN alone y | trials | paper |", "|---|---|---|---|---|---|---|"]
