@@ -57,3 +57,40 @@ def test_within_a_tilted_part_the_seal_orders_the_sites_not_their_height():
     assert len({round(float(c.point_base_m[2]) / HEIGHT_BAND_M) for c in cands}) >= 2  # the case in point
     scores = [c.score for c in cands]
     assert scores == sorted(scores, reverse=True)
+
+
+def test_a_pick_whose_tool_would_hit_a_tall_neighbour_is_rejected_and_an_open_one_kept():
+    from binpick.cell.sim.cell import SimCell
+    from binpick.cell.sim.config import SimCellConfig
+    from binpick.control.suction_pick import SuctionPickConfig
+    from binpick.perception.gripper_sweep import suction_tool_capsules
+    from binpick.pipeline.candidate import Candidate
+    from binpick.pipeline.stages import Rejection
+    from binpick.stages.depth_suction import SCENE_KEY, SCENE_LABELS_KEY
+    from binpick.stages.gripper_clearance import GripperClearance
+
+    cell = SimCell(SimCellConfig(parts=("cube",), n_parts=1, seed=0))
+    b = cell.describe().bin
+    site = np.r_[b.center_xy_m, b.floor_z_m + 0.02]
+    g = np.arange(-0.1, 0.1, 0.004)
+    x, y = np.meshgrid(g, g)
+    floor = np.column_stack([x.ravel() + site[0], y.ravel() + site[1], np.full(x.size, b.floor_z_m)])
+    top = floor[np.linalg.norm(floor[:, :2] - site[:2], axis=1) < 0.02] + [0, 0, 0.02]
+    post = np.array([[site[0] + 0.01 + dx, site[1] + dy, z] for dx in (0, 0.002) for dy in (-0.002, 0.002)
+                     for z in np.arange(0.03, 0.12, 0.01)])
+    stage = GripperClearance(suction_tool_capsules(cell.describe().tool.params), SuctionPickConfig())
+    ctx = StageContext(cell, AvoidList(AvoidConfig()))
+
+    def cand(points, labels):
+        return Candidate.suction(site, None, "depth_suction", extras={SCENE_KEY: points, SCENE_LABELS_KEY: labels,
+                                                                       "segment": 1})
+    open_scene = np.vstack([floor, top])
+    kept = stage.refine(cand(open_scene, np.r_[np.zeros(len(floor), int), np.ones(len(top), int)]), ctx)
+    assert isinstance(kept, Candidate) and kept.extras["swept_clear"]
+    busy = np.vstack([open_scene, post])
+    labels = np.r_[np.zeros(len(floor), int), np.ones(len(top), int), np.full(len(post), 2)]
+    no = stage.refine(cand(busy, labels), ctx)
+    assert isinstance(no, Rejection) and no.reason.startswith("gripper_collision: the cup")
+    own = stage.refine(cand(busy, np.r_[labels[:-len(post)], np.ones(len(post), int)]), ctx)
+    assert isinstance(own, Candidate)  # the part being picked goes up with the cup: never in the way
+    assert stage.refine(Candidate.suction(site, None, "x"), ctx).extras == {}  # no scene: nothing to check

@@ -35,6 +35,7 @@ from binpick.errors import ConfigError
 from binpick.models.predictor import Predictor
 from binpick.perception.depth_segments import DepthSegmentConfig
 from binpick.perception.empty_bin import EmptyBinConfig
+from binpick.perception.gripper_sweep import suction_tool_capsules
 from binpick.perception.networks import unet_classes
 from binpick.perception.suction_seal import SealConfig
 from binpick.pipeline.avoid import AvoidConfig
@@ -44,6 +45,7 @@ from binpick.recipes.unet_models import UNetModel, UNetOnboardingConfig, onboard
 from binpick.stages.class_vote import ClassVote
 from binpick.stages.depth_nudge import DepthNudge
 from binpick.stages.depth_suction import DepthSuction
+from binpick.stages.gripper_clearance import GripperClearance
 from binpick.stages.looks import CameraLook, LookThenPerceive
 from binpick.stages.suction import SuctionPick
 from binpick.training.config import default_train_config
@@ -94,6 +96,8 @@ class BinpickConfig:
     learned: UNetOnboardingConfig = field(default_factory=learned_onboarding)
     sort_spacing_m: float = 0.15  # class k is placed this far from class k ± 1 along the tray's x axis
     threads: int = 1  # the U-Net's inference threads
+    # the cup, the rod and the camera bar swept along the planned approach and retreat against the depth
+    gripper_check: bool = True
 
     def __post_init__(self) -> None:
         if self.mode not in ("zero", "learned"):
@@ -157,5 +161,7 @@ def build_pipeline(cell: Cell, models: BinpickModels, cfg: BinpickConfig) -> Pip
     if cfg.nudge and models.empty_reference is not None:
         refs = load_empty_reference(models.empty_reference)
         recover = DepthNudge({cam: ref.depth_m for cam, ref in refs.items()}, cell.describe().bin, cfg.nudge_press)
-    return Pipeline("binpick", sense, pick, (), empty_check(cell, models.empty_reference, cfg.empty), cfg.loop,
+    refine = (GripperClearance(suction_tool_capsules(cell.describe().tool.params), cfg.pick),) \
+        if cfg.gripper_check else ()
+    return Pipeline("binpick", sense, pick, refine, empty_check(cell, models.empty_reference, cfg.empty), cfg.loop,
                     recover)

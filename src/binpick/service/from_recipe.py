@@ -2,7 +2,8 @@
 
 The service serves recipes that see from one camera with the arm out of the way and need no robot motion
 to refine a candidate (the robot program moves the arm; the service never does): a sense stage that looks
-then perceives, and no refine stage.
+then perceives, and no refine stage that moves the robot (a refine stage saying ``moves_robot = False``,
+a check of the plan, is left to the robot program's own planning).
 """
 
 from __future__ import annotations
@@ -23,8 +24,9 @@ def service_parts(pipeline: Pipeline, cfg: ServiceConfig) -> tuple[Perceive, Emp
     """``(perceive, empty judge, cfg with the recipe's camera)``; ConfigError for a recipe that must move
     the robot to see."""
     sense = pipeline.sense
-    if not isinstance(sense, LookThenPerceive) or pipeline.refine:
-        why = "its candidates are refined by looks the robot is moved for" if pipeline.refine else \
+    movers = [r for r in pipeline.refine if getattr(r, "moves_robot", True)]
+    if not isinstance(sense, LookThenPerceive) or movers:
+        why = "its candidates are refined by looks the robot is moved for" if movers else \
             "its sense stage moves the robot"
         raise ConfigError(f"recipe {pipeline.name!r} cannot be served: {why}; the service serves recipes that "
                           "see from a fixed camera (binpick, unet-watershed, selfsup-grasp)")

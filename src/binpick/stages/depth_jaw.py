@@ -49,7 +49,7 @@ class DepthJaw:
         sc = self.segmenter.scene(frame)
         T = frame.T_base_camera
         valid = np.isfinite(sc.xyz).all(axis=2)
-        scene = transform_points(T, sc.xyz[valid].astype(np.float64))
+        scene = sc.points_base_m(T)
         scored = []
         for seg in sc.segments:
             part = transform_points(T, sc.xyz[seg.mask & valid].astype(np.float64))

@@ -20,6 +20,7 @@ from binpick.cell.interface import Frame, depth_intrinsics
 from binpick.errors import ConfigError
 from binpick.geometry.camera import crop_intrinsics, strided_intrinsics
 from binpick.geometry.depth import xyz_image
+from binpick.geometry.transforms import transform_points
 from binpick.perception.depth_segments import (DepthSegmentConfig, Plane, completed_reference, covered_by,
                                                fit_support_plane, segment_depth)
 from binpick.perception.empty_bin import bin_mask
@@ -27,9 +28,11 @@ from binpick.perception.suction_seal import SealConfig, suction_sites
 from binpick.pipeline.candidate import Candidate
 from binpick.pipeline.stages import StageContext
 
-__all__ = ["DepthSuction", "SegmentedScene", "HEIGHT_BAND_M"]
+__all__ = ["DepthSuction", "SegmentedScene", "HEIGHT_BAND_M", "SCENE_KEY", "SCENE_LABELS_KEY"]
 
 HEIGHT_BAND_M = 0.01  # heights within a band are ties, broken by the seal score
+SCENE_KEY = "scene_base_m"  # the candidates' extra holding every point of the worked window, base frame ...
+SCENE_LABELS_KEY = "scene_labels"  # ... and each point's segment label (0: none)
 
 
 @dataclass(frozen=True, eq=False)
@@ -59,6 +62,15 @@ class SegmentedScene:
     def mask(self, segment) -> np.ndarray:
         """``segment``'s pixels in the full depth image."""
         return _pasted(segment.mask, self.box, self.depth_shape, self.stride_px, self.full_shape)
+
+    def points_base_m(self, T_base_camera: np.ndarray) -> np.ndarray:
+        """``(N, 3)`` every measured point of the window, base frame."""
+        valid = np.isfinite(self.xyz).all(axis=2)
+        return transform_points(T_base_camera, self.xyz[valid].astype(np.float64))
+
+    def point_labels(self) -> np.ndarray:
+        """``(N,)`` the segment label of each of :meth:`points_base_m`'s points (0: none)."""
+        return self.labels[np.isfinite(self.xyz).all(axis=2)]
 
 
 @dataclass(frozen=True, eq=False)
@@ -160,12 +172,15 @@ class DepthSuction:
                 scored.append((bool(covered[seg.label]), -round(height / HEIGHT_BAND_M), -site.score, p, n, site, seg))
         scored.sort(key=lambda s: s[:3])
         ctx.metric(self.name, segments=len(segments), sites=len(scored))
+        scene = sc.points_base_m(frame.T_base_camera) if scored else None  # one array, shared by the candidates
+        scene_labels = sc.point_labels() if scored else None
         return [Candidate.suction(p, n, self.name, score=site.score, camera=frame.camera, mask=sc.mask(seg),
                                   extras={"uv_px": ((site.uv_px[0] + c0) * st, (site.uv_px[1] + r0) * st),
                                           "point_camera_m": site.point_camera_m,
                                           "normal_camera": site.normal_camera, "covered": cov,
                                           "height_m": seg.height_m, "segment": seg.label,
-                                          "ring_share": site.ring_share, "ring_rms_m": site.rms_m})
+                                          "ring_share": site.ring_share, "ring_rms_m": site.rms_m,
+                                          SCENE_KEY: scene, SCENE_LABELS_KEY: scene_labels})
                 for cov, _h, _s, p, n, site, seg in scored]
 
 
