@@ -76,7 +76,7 @@ def test_runs_fold_into_means_spreads_and_pooled_intervals():
 
 
 def test_the_cli_runs_each_onboarding_once_and_resumes_the_rest(tmp_path, monkeypatch):
-    from binpick.cli import bench as cli_bench
+    from binpick.cli import bench_runs as cli_bench
 
     calls = []
 
@@ -90,14 +90,14 @@ def test_the_cli_runs_each_onboarding_once_and_resumes_the_rest(tmp_path, monkey
         write_bench_report=lambda r, d: ((Path(d) / "t.md").write_text("table\n") and None) or (Path(d) / "t.md", Path(d) / "t.html"))
     cfg = UNetWatershedBenchConfig.quick()
     out = tmp_path / "b.json"
-    cli_bench._write_bench(out, cfg, 2, {"success_rate": 0.95}, tables, run)
+    cli_bench.write_bench(out, cfg, 2, {"success_rate": 0.95}, tables, run)
     assert calls == [0, SEED_STRIDE]
     res = json.loads(out.read_text())
     assert res["success_rate"] == pytest.approx(0.65) and res["over_onboardings"]["runs"] == 2
     assert (tmp_path / "b.onboarding1.json").exists() and "Over 2 onboardings" in (tmp_path / "t.md").read_text()
-    cli_bench._write_bench(out, cfg, 3, None, tables, run)  # two kept, one more run
+    cli_bench.write_bench(out, cfg, 3, None, tables, run)  # two kept, one more run
     assert calls == [0, SEED_STRIDE, 2 * SEED_STRIDE]
     from binpick.errors import ConfigError
 
     with pytest.raises(ConfigError):
-        cli_bench._write_bench(out, cfg, 0, None, tables, run)
+        cli_bench.write_bench(out, cfg, 0, None, tables, run)

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
+from binpick.cli.bench_runs import write_bench
 from binpick.cli.common import SeedOpt, console, ensure_offscreen_gl, friendly_errors, percent, results
 
 bench_app = typer.Typer(help="Benchmarks that write measured numbers to JSON.", no_args_is_help=True)
@@ -149,7 +149,7 @@ def two_level(
 
     cfg = two_level_bench.TwoLevelBenchConfig.quick() if quick else two_level_bench.TwoLevelBenchConfig()
     cfg = apply_overrides(dataclasses.replace(cfg, part=part), _with_cell_file(overrides, cell_file))
-    _write_bench(json_out, cfg, onboarding_seeds, two_level_bench.PAPER, two_level_tables,
+    write_bench(json_out, cfg, onboarding_seeds, two_level_bench.PAPER, two_level_tables,
                  lambda c, _partial: two_level_bench.run_two_level_bench(c, lambda m: console.print(f"[cyan]{m}")))
 
 
@@ -220,64 +220,9 @@ def _run_staged_bench(json_out: Path, recipe: str, config_class: str, quick: boo
     cls = getattr(bench, config_class)
     cfg = apply_overrides(cls.quick() if quick else cls(), list(overrides or []))
     run = getattr(bench, f"run_{recipe}_bench")
-    _write_bench(json_out, cfg, onboarding_seeds, getattr(bench, "PAPER", None), tables,
+    write_bench(json_out, cfg, onboarding_seeds, getattr(bench, "PAPER", None), tables,
                  lambda c, partial: run(c, lambda m: console.print(f"[cyan]{m}"),
                                         on_stage=lambda r: write_json_atomic(partial, r)))
-
-
-def _write_bench(json_out: Path, cfg, onboarding_seeds: int, paper: dict | None, tables,
-                 run: Callable[[object, Path], dict]) -> None:
-    """``run(config, partial_path)`` once, or once per onboarding (``--onboarding-seeds K``: onboarding ``k``
-    draws its seeds ``k`` strides on, and its result is kept as ``<json>.onboarding<k>.json``, so a stopped
-    series resumes with the next); then the JSON (the means, and ``over_onboardings``), markdown and page."""
-    import json
-
-    from binpick.atomic_io import write_bytes_atomic, write_json_atomic
-    from binpick.bench.onboarding_seeds import over_onboardings, reseeded, spread_table
-    from binpick.errors import ConfigError
-
-    if onboarding_seeds < 1:
-        raise ConfigError(f"onboarding seeds must be at least 1, got {onboarding_seeds}", setting=(
-            "onboarding_seeds", "3"), scope="bench")
-    partial = json_out.with_name(json_out.stem + ".partial.json")
-    if onboarding_seeds == 1:
-        result = run(cfg, partial)
-    else:
-        runs, files = [], []
-        for k in range(onboarding_seeds):
-            cfg_k = reseeded(cfg, k)
-            path = json_out.with_name(f"{json_out.stem}.onboarding{k}.json")
-            want = json.loads(json.dumps(dataclasses.asdict(cfg_k), default=str))
-            prior = _read_json(path)
-            if prior is not None and json.loads(json.dumps(prior.get("config"), default=str)) == want:
-                console.print(f"[cyan]onboarding {k + 1}/{onboarding_seeds}: kept from {path}")
-                runs.append(prior)
-            else:
-                console.print(f"[cyan]onboarding {k + 1}/{onboarding_seeds}: its seeds moved by {k} strides")
-                runs.append(run(cfg_k, partial))
-                write_json_atomic(path, runs[-1])
-            files.append(str(path))
-        result = over_onboardings(runs, files)
-        result["seconds"] = sum(float(r.get("seconds", 0.0)) for r in runs)
-    write_json_atomic(json_out, result)
-    partial.unlink(missing_ok=True)
-    md, report = tables.write_bench_report(result, json_out.parent)
-    text = tables.markdown_tables(result)
-    if onboarding_seeds > 1:
-        extra = spread_table(result, paper)
-        write_bytes_atomic(Path(md), (Path(md).read_text() + "\n" + extra).encode())
-        text += "\n" + extra
-    results.print(text)
-    results.print(f"{result['seconds']:.0f} s → {json_out}, {md}, {report}")
-
-
-def _read_json(path: Path) -> dict | None:
-    import json
-
-    try:
-        return json.loads(path.read_text()) if path.exists() else None
-    except (OSError, ValueError):
-        return None
 
 
 @bench_app.command("compare")
