@@ -191,6 +191,34 @@ def _cell_weights(cfg: HogConfig) -> np.ndarray:
     return (tent * gauss).astype(np.float32)
 
 
+def _strided_sums(x: np.ndarray, w: np.ndarray, stride: int) -> np.ndarray:
+    """Weighted sums of ``x`` over windows along its first axis.
+
+    Args:
+        x: ``(N, ...)``.
+        w: ``(T, B)`` weights of the B samples of a window, for each of T outputs.
+        stride: step between window starts.
+
+    Returns:
+        ``(n, T, ...)`` with ``n = (N - B) // stride + 1``: ``out[k, t] = Σ_i w[t, i] · x[k·stride + i]``.
+        Where ``B`` is a multiple of the stride the windows are summed from ``B / stride`` shifted chunk
+        products (matrix products, no window copies), else from a sliding-window view.
+    """
+    t, b = w.shape
+    n = (x.shape[0] - b) // stride + 1
+    rest = x.shape[1:]
+    flat = x.reshape(x.shape[0], -1)
+    if b % stride:
+        out = np.einsum("nrb,tb->ntr", sliding_window_view(flat, b, axis=0)[::stride], w)
+    else:
+        m = b // stride
+        chunks = flat[:(n + m - 1) * stride].reshape(n + m - 1, stride, -1)
+        out = np.matmul(w[:, :stride], chunks[:n])
+        for j in range(1, m):
+            out += np.matmul(w[:, j * stride:(j + 1) * stride], chunks[j:j + n])
+    return out.reshape((n, t) + rest)
+
+
 def _blocks(gray: np.ndarray, cfg: HogConfig) -> np.ndarray:
     """``(nby, nbx, block_length)`` normalised block histograms of a float32 grey image (blocks at
     multiples of the block stride); ``ImageError`` when the image is smaller than the window."""
@@ -198,18 +226,24 @@ def _blocks(gray: np.ndarray, cfg: HogConfig) -> np.ndarray:
         raise ImageError(f"image {gray.shape} is smaller than the {cfg.win_size_px}-px HOG window")
     p = np.pad(gray, 1, mode="reflect")  # numpy's "reflect" is OpenCV's BORDER_REFLECT_101
     dx, dy = p[1:-1, 2:] - p[1:-1, :-2], p[2:, 1:-1] - p[:-2, 1:-1]
-    mag = np.hypot(dx, dy)
-    a = (np.arctan2(dy, dx) % (2 * np.pi)) * (cfg.nbins / np.pi) - 0.5
-    h0 = np.floor(a)
-    frac = a - h0
-    h0 = h0.astype(np.int64) % cfg.nbins
-    votes = np.zeros(gray.shape + (cfg.nbins,), np.float32)
-    rows, cols = np.indices(gray.shape)
-    votes[rows, cols, h0] = mag * (1.0 - frac)
-    votes[rows, cols, (h0 + 1) % cfg.nbins] += mag * frac
-    w, b, s = _cell_weights(cfg), cfg.block_size_px, cfg.block_stride_px
-    by_rows = np.einsum("ywbi,ti->ywbt", sliding_window_view(votes, b, axis=0)[::s], w)
-    hist = np.einsum("yxbtj,uj->yxtub", sliding_window_view(by_rows, b, axis=1)[:, ::s], w)
+    mag = np.sqrt(dx * dx + dy * dy)
+    # a pixel of orientation θ ∈ (-π, π] votes for bins ⌊θ·nbins/π - ½⌋ and the next (mod nbins, unsigned
+    # gradients); shifted by nbins + 1 the value is positive, so truncation floors it
+    a = np.arctan2(dy, dx) * np.float32(cfg.nbins / np.pi) + np.float32(cfg.nbins + 0.5)
+    cell = a.astype(np.intp)  # ⌊θ·nbins/π - ½⌋ + nbins + 1, in 0 .. 2·nbins
+    upper = mag * (a - cell)
+    wrap = np.arange(-cfg.nbins - 1, cfg.nbins + 1) % cfg.nbins
+    h0 = wrap[cell.ravel()]
+    h1 = wrap[cell.ravel() + 1]
+    votes = np.zeros(gray.size * cfg.nbins, np.float32)
+    base = np.arange(0, gray.size * cfg.nbins, cfg.nbins, dtype=np.intp)
+    votes[base + h0] = (mag - upper).ravel()
+    votes[base + h1] = upper.ravel()
+    votes = votes.reshape(gray.shape + (cfg.nbins,))
+    w, s = _cell_weights(cfg), cfg.block_stride_px
+    by_rows = _strided_sums(votes, w, s)  # (nby, cells, W, nbins)
+    by_cols = _strided_sums(np.moveaxis(by_rows, 2, 0), w, s)  # (nbx, cells, nby, cells, nbins)
+    hist = by_cols.transpose(2, 0, 3, 1, 4)  # (nby, nbx, row cell, column cell, nbins)
     hist = hist.reshape(hist.shape[0], hist.shape[1], -1)
     hist = np.minimum(hist / (np.linalg.norm(hist, axis=2, keepdims=True) + 0.1 * hist.shape[2]), 0.2)
     return (hist / (np.linalg.norm(hist, axis=2, keepdims=True) + 1e-3)).astype(np.float32)
@@ -262,11 +296,12 @@ def window_scores(blocks: np.ndarray, weights: np.ndarray, bias: float, cfg: Hog
     """``(nwy, nwx)`` window scores ``weights · descriptor + bias`` of one level (see :func:`_grid`)."""
     n, step = cfg.blocks_per_window, cfg.win_stride_px // cfg.block_stride_px
     nwy, nwx = window_grid(blocks, cfg)
-    wgrid = weights.reshape(n, n, -1)
+    # every block's dot product with each of the n² block weights at once, then summed at their offsets
+    per_block = blocks.astype(np.float64) @ weights.reshape(n * n, -1).T  # (nby, nbx, n²)
     out = np.full((nwy, nwx), bias, np.float64)
     for i in range(n):
         for j in range(n):
-            out += blocks[i:i + (nwy - 1) * step + 1:step, j:j + (nwx - 1) * step + 1:step] @ wgrid[i, j]
+            out += per_block[i:i + (nwy - 1) * step + 1:step, j:j + (nwx - 1) * step + 1:step, i * n + j]
     return out
 
 
