@@ -26,10 +26,14 @@ own autograd, autocast and fake-tensor registrations attach to them as usual.
 ``roi_align`` follows torchvision's C++ kernel: ``aligned`` half-pixel offset,
 the adaptive ``ceil(roi / bin)`` sampling grid for ``sampling_ratio <= 0``,
 samples outside ``[-1, size]`` counting as 0 and samples inside it clamped to
-the edge pixel; it gathers the bilinear samples with ``F.grid_sample``. In
-float64 it equals a loop transcription of the C++ kernel to 1e-9; against the
-compiled ops, a ResNet-18 Mask R-CNN step gave the same losses to 6–7 digits
-and gradients within 1.2e-4 (relative).
+the edge pixel. It is computed as one sparse matrix product: each (roi, bin)
+row of the matrix holds the bilinear weights of the feature-map pixels its
+samples read, so the forward pass is ``M @ X`` on the channels-last map and the
+backward pass ``Mᵀ @ G`` (at 320×256, 1000 box-head rois take 8× less time than
+gathering the samples with ``F.grid_sample``, the earlier form). In float64 it
+equals a loop transcription of the C++ kernel to 1e-9; against the compiled ops
+(with the earlier, equivalent form), a ResNet-18 Mask R-CNN step gave the same
+losses to 6–7 digits and gradients within 1.2e-4 (relative).
 """
 
 from __future__ import annotations
@@ -37,14 +41,15 @@ from __future__ import annotations
 import importlib
 import importlib.machinery
 import importlib.util
+import math
 import sys
+import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from types import ModuleType
 
 import torch
-import torch.nn.functional as F
 
 __all__ = ["IMPLEMENTED_OPS", "import_torchvision", "install_ops", "uses_stand_ins"]
 
@@ -88,7 +93,7 @@ _SCHEMAS: dict[str, str] = {
     "_cuda_version": "_cuda_version() -> int",
 }
 
-_CHUNK_ELEMENTS = 1 << 24  # bilinear samples gathered per grid_sample call (64 MB of float32)
+_CHUNK_ENTRIES = 1 << 22  # sampling-matrix entries built at once (about 100 MB with their indices)
 _NMS_BLOCK = 256  # boxes checked together (128–512 are within 20 % of the best on 2,000 RPN boxes)
 
 _library: torch.library.Library | None = None  # the stand-in definitions live as long as this object
@@ -139,13 +144,12 @@ def _iou_above(a: torch.Tensor, b: torch.Tensor, iou_threshold: float) -> torch.
 
 def _axis_samples(start: torch.Tensor, bin_size: torch.Tensor, n_samples: torch.Tensor, n_bins: int,
                   max_samples: int, size: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """Sample positions along one axis as ``grid_sample`` coordinates, and whether each counts.
+    """Sample positions along one axis in pixels, and whether each counts.
 
-    Returns ``(coords, valid)``, both ``(K, n_bins, max_samples)``. A roi with fewer than ``max_samples``
+    Returns ``(pos_px, valid)``, both ``(K, n_bins, max_samples)``. A roi with fewer than ``max_samples``
     samples per bin has its extra ones invalid. The C++ kernel reads 0 for a sample outside
-    ``[-1, size]`` and clamps the others to ``[0, size - 1]``; clamping here makes ``grid_sample``
-    read exactly the edge pixel, and invalid samples get weight 0 (their clamped position is
-    read and discarded).
+    ``[-1, size]`` and clamps the others to ``[0, size - 1]``; positions are clamped here the same
+    way, and invalid samples get weight 0 (their position is 0).
     """
     dt = start.dtype
     p = torch.arange(n_bins, device=start.device, dtype=dt)[None, :, None]
@@ -153,18 +157,28 @@ def _axis_samples(start: torch.Tensor, bin_size: torch.Tensor, n_samples: torch.
     step = bin_size[:, None, None]
     pos = start[:, None, None] + p * step + (i + 0.5) * step / n_samples.clamp(min=1).to(dt)[:, None, None]
     valid = (i < n_samples[:, None, None].to(dt)) & (pos >= -1.0) & (pos <= size)  # NaN positions: invalid
-    pos = torch.where(valid, pos.clamp(0, size - 1), torch.zeros_like(pos))
-    # align_corners=True maps -1 / +1 to the centres of pixels 0 / size - 1 (a 1-pixel axis reads pixel 0)
-    return pos * (2.0 / max(size - 1, 1)) - 1.0, valid
+    return torch.where(valid, pos.clamp(0, size - 1), torch.zeros_like(pos)), valid
 
 
-def _sample_plan(rois: torch.Tensor, spatial_scale: float, height: int, width: int, pooled_height: int,
-                 pooled_width: int, sampling_ratio: int, aligned: bool,
-                 dtype: torch.dtype) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """Where roi_align samples: batch index ``(K,)``, grid ``(K, PH·PW, S, 2)`` and weights ``(K, PH·PW, S)``.
+def _axis_taps(pos_px: torch.Tensor, size: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The two pixels a bilinear sample at ``pos_px`` (in ``[0, size - 1]``) reads along one axis and the
+    far one's weight: ``(low, high, frac)``; at the last pixel both are that pixel (the C++ kernel's rule)."""
+    low = pos_px.floor().clamp(0, size - 1)
+    frac = pos_px - low
+    low_i = low.long()
+    return low_i, (low_i + 1).clamp(max=size - 1), frac
 
-    ``S`` is the largest per-bin sample count over the rois; a sample's weight is 1 / (its roi's
-    sample count per bin) when it counts, else 0, so a bin's value is the weighted sum.
+
+def _sampling_matrix(rois: torch.Tensor, spatial_scale: float, batch_size: int, height: int, width: int,
+                     pooled_height: int, pooled_width: int, sampling_ratio: int, aligned: bool,
+                     dtype: torch.dtype) -> torch.Tensor:
+    """roi_align as a sparse matrix: ``(K·PH·PW, N·H·W)`` CSR, row ``(roi, bin)`` holding the weights of the
+    feature-map pixels (image-major, row-major) whose weighted sum is that bin.
+
+    Each bin averages its roi's samples (``ceil(roi / bin)`` per axis for ``sampling_ratio <= 0``,
+    else ``sampling_ratio``), each sample the bilinear mix of its 4 neighbouring pixels, so a row
+    has ``4 · S`` entries, ``S`` the largest per-bin sample count (unused ones weigh 0). The forward
+    pass is ``M @ X`` with ``X`` the ``(N·H·W, C)`` channels-last map, the backward ``Mᵀ @ G``.
     """
     rois = rois.to(dtype)
     offset = 0.5 if aligned else 0.0
@@ -179,24 +193,47 @@ def _sample_plan(rois: torch.Tensor, spatial_scale: float, height: int, width: i
     else:
         n_y, n_x = torch.ceil(bin_h).long().clamp(min=0), torch.ceil(bin_w).long().clamp(min=0)
     max_y, max_x = max(int(n_y.max()), 1), max(int(n_x.max()), 1)
-    gy, ok_y = _axis_samples(y1, bin_h, n_y, pooled_height, max_y, height)  # (K, PH, Sy)
-    gx, ok_x = _axis_samples(x1, bin_w, n_x, pooled_width, max_x, width)  # (K, PW, Sx)
+    py, ok_y = _axis_samples(y1, bin_h, n_y, pooled_height, max_y, height)  # (K, PH, Sy)
+    px, ok_x = _axis_samples(x1, bin_w, n_x, pooled_width, max_x, width)  # (K, PW, Sx)
+    y0, y1_, fy = _axis_taps(py, height)
+    x0, x1_, fx = _axis_taps(px, width)
     k = rois.size(0)
     shape = (k, pooled_height, pooled_width, max_y, max_x)
-    grid = torch.stack((gx[:, None, :, None, :].expand(shape), gy[:, :, None, :, None].expand(shape)), dim=-1)
-    count = (n_y * n_x).clamp(min=1).to(dtype)
-    weight = (ok_y[:, :, None, :, None] & ok_x[:, None, :, None, :]).to(dtype) / count[:, None, None, None, None]
-    bins = pooled_height * pooled_width
-    return rois[:, 0].long(), grid.reshape(k, bins, max_y * max_x, 2), weight.reshape(k, bins, max_y * max_x)
+
+    def by_y(t: torch.Tensor) -> torch.Tensor:
+        return t[:, :, None, :, None].expand(shape)
+
+    def by_x(t: torch.Tensor) -> torch.Tensor:
+        return t[:, None, :, None, :].expand(shape)
+
+    base = (rois[:, 0].long() * (height * width))[:, None, None, None, None]
+    rows_low, rows_high = base + by_y(y0) * width, base + by_y(y1_) * width
+    cols = torch.stack((rows_low + by_x(x0), rows_low + by_x(x1_), rows_high + by_x(x0), rows_high + by_x(x1_)), -1)
+    wy, wx = by_y(fy), by_x(fx)
+    count = (n_y * n_x).clamp(min=1).to(dtype)[:, None, None, None, None]
+    weight = (by_y(ok_y) & by_x(ok_x)).to(dtype) / count
+    vals = torch.stack(((1 - wy) * (1 - wx), (1 - wy) * wx, wy * (1 - wx), wy * wx), -1) * weight[..., None]
+    n_rows, per_row = k * pooled_height * pooled_width, 4 * max_y * max_x
+    crow = torch.arange(0, n_rows * per_row + 1, per_row, device=rois.device)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Sparse CSR tensor support is in beta state")
+        return torch.sparse_csr_tensor(crow, cols.reshape(-1), vals.reshape(-1),
+                                       size=(n_rows, batch_size * height * width), check_invariants=False)
 
 
-def _roi_chunks(batch_index: torch.Tensor, elements_per_roi: int) -> Iterator[tuple[int, torch.Tensor]]:
-    """``(image, roi indices)`` groups: one image at a time, few enough rois to bound the sample buffer."""
-    per_call = max(1, _CHUNK_ELEMENTS // max(elements_per_roi, 1))
-    for b in torch.unique(batch_index).tolist():
-        sel = (batch_index == b).nonzero().flatten()
-        for s in range(0, sel.numel(), per_call):
-            yield int(b), sel[s:s + per_call]
+def _roi_chunks(n_rois: int, entries_per_roi: int) -> Iterator[slice]:
+    """Consecutive roi ranges, few enough rois to bound one sampling matrix."""
+    per_call = max(1, _CHUNK_ENTRIES // max(entries_per_roi, 1))
+    for s in range(0, n_rois, per_call):
+        yield slice(s, min(s + per_call, n_rois))
+
+
+def _entries_per_roi(rois: torch.Tensor, spatial_scale: float, ph: int, pw: int, sampling_ratio: int) -> int:
+    """An upper bound on one roi's sampling-matrix entries: 4 per sample, ``ph · pw`` bins."""
+    if sampling_ratio > 0 or rois.numel() == 0:
+        return 4 * ph * pw * max(sampling_ratio, 1) ** 2
+    side = float(torch.nan_to_num((rois[:, 3:5] - rois[:, 1:3]).abs(), nan=0.0, posinf=0.0).max()) * spatial_scale
+    return 4 * ph * pw * (math.ceil(side / ph) + 1) * (math.ceil(side / pw) + 1)
 
 
 def _as_float(t: torch.Tensor) -> torch.Tensor:
@@ -208,19 +245,15 @@ def _roi_align(input: torch.Tensor, rois: torch.Tensor, spatial_scale: float, po
                pooled_width: int, sampling_ratio: int, aligned: bool) -> torch.Tensor:
     torch._check(rois.dim() == 2 and rois.size(1) == 5, lambda: "rois must have shape as Tensor[K, 5]")
     x = _as_float(input)
-    _, c, h, w = x.shape
+    n, c, h, w = x.shape
     ph, pw = int(pooled_height), int(pooled_width)
     out = x.new_zeros((rois.size(0), c, ph, pw))
-    if out.numel() == 0:
+    if out.numel() == 0 or h * w == 0:
         return out.to(input.dtype)
-    batch_index, grid, weight = _sample_plan(rois, spatial_scale, h, w, ph, pw, sampling_ratio, aligned, x.dtype)
-    bins, s = grid.shape[1:3]
-    for b, sel in _roi_chunks(batch_index, c * bins * s):
-        k = sel.numel()
-        samples = F.grid_sample(x[b:b + 1], grid[sel].reshape(1, k * bins, s, 2), mode="bilinear",
-                                padding_mode="zeros", align_corners=True)  # (1, C, k·bins, S)
-        pooled = (samples * weight[sel].reshape(1, 1, k * bins, s)).sum(-1)
-        out[sel] = pooled.reshape(c, k, ph, pw).transpose(0, 1)
+    x_cl = x.permute(0, 2, 3, 1).reshape(n * h * w, c)
+    for sel in _roi_chunks(rois.size(0), _entries_per_roi(rois, spatial_scale, ph, pw, sampling_ratio)):
+        m = _sampling_matrix(rois[sel], spatial_scale, n, h, w, ph, pw, sampling_ratio, aligned, x.dtype)
+        out[sel] = torch.sparse.mm(m, x_cl).reshape(-1, ph, pw, c).permute(0, 3, 1, 2)
     return out.to(input.dtype)
 
 
@@ -230,21 +263,13 @@ def _roi_align_backward(grad: torch.Tensor, rois: torch.Tensor, spatial_scale: f
     g = _as_float(grad)
     n, c, h, w = int(batch_size), int(channels), int(height), int(width)
     ph, pw = int(pooled_height), int(pooled_width)
-    grad_input = g.new_zeros((n, c, h, w))
-    if g.numel() == 0 or rois.size(0) == 0:
-        return grad_input.to(grad.dtype)
-    batch_index, grid, weight = _sample_plan(rois, spatial_scale, h, w, ph, pw, sampling_ratio, aligned, g.dtype)
-    bins, s = grid.shape[1:3]
-    shape_only = g.new_empty((1, c, h, w))  # grid_sample's backward reads only the input's shape for dInput
-    for b, sel in _roi_chunks(batch_index, c * bins * s):
-        k = sel.numel()
-        g_bins = g[sel].reshape(k, c, bins).permute(1, 0, 2).reshape(1, c, k * bins, 1)
-        g_samples = g_bins * weight[sel].reshape(1, 1, k * bins, s)
-        # interpolation 0 = bilinear, padding 0 = zeros, align_corners; output_mask: dInput only
-        g_in, _ = torch.ops.aten.grid_sampler_2d_backward(
-            g_samples, shape_only, grid[sel].reshape(1, k * bins, s, 2), 0, 0, True, [True, False])
-        grad_input[b] += g_in[0]
-    return grad_input.to(grad.dtype)
+    grad_cl = g.new_zeros((n * h * w, c))
+    if g.numel() == 0 or rois.size(0) == 0 or h * w == 0:
+        return g.new_zeros((n, c, h, w)).to(grad.dtype)
+    for sel in _roi_chunks(rois.size(0), _entries_per_roi(rois, spatial_scale, ph, pw, sampling_ratio)):
+        m = _sampling_matrix(rois[sel], spatial_scale, n, h, w, ph, pw, sampling_ratio, aligned, g.dtype)
+        grad_cl += torch.sparse.mm(m.t(), g[sel].permute(0, 2, 3, 1).reshape(-1, c))
+    return grad_cl.reshape(n, h, w, c).permute(0, 3, 1, 2).contiguous().to(grad.dtype)
 
 
 # ------------------------------------------------------------------------------------------ install
