@@ -163,3 +163,23 @@ def test_overfits_a_few_rectangles():
     assert ap["bbox_ap50"] >= 0.5 and ap["segm_ap50"] >= 0.5, ap
     best = predict_instances(model, scenes[0][0], score_threshold=0.5)
     assert best and all(p.mask.shape == (128, 128) and p.mask.dtype == bool for p in best)
+
+
+def test_a_run_time_threshold_gives_the_kept_instances_of_the_full_prediction():
+    # predict_instances raises the detector's own box threshold to the caller's, which skips the mask
+    # head on the boxes it would drop afterwards: the instances kept are exactly the same
+    torch.manual_seed(1)
+    model = build_mask_rcnn(3, min_size=128, max_size=128, widths=[8, 8, 16, 16], fpn_channels=16,
+                            box_head_dim=32, mask_head_channels=[16])
+    rgb = rect_scene(np.random.default_rng(2), 128, 128)[0]
+    everything = predict_instances(model, rgb, score_threshold=0.0)
+    assert len(everything) > 4
+    threshold = float(np.median([p.score for p in everything]))
+    kept = [p for p in everything if p.score >= threshold]
+    got = predict_instances(model, rgb, score_threshold=threshold)
+    assert model.roi_heads.score_thresh == 0.05  # restored
+    assert len(got) == len(kept)
+    for a, b in zip(got, kept):
+        assert a.score == pytest.approx(b.score) and a.class_id == b.class_id
+        np.testing.assert_allclose(a.box, b.box, atol=1e-4)
+        np.testing.assert_array_equal(a.mask, b.mask)

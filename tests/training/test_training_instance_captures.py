@@ -67,5 +67,6 @@ def test_evaluate_mask_ap_runs_a_model_on_a_capture_folder(tmp_path):
     model = build_mask_rcnn(3, min_size=64, max_size=80, widths=[4, 4, 8, 8], fpn_channels=8, box_head_dim=16,
                             mask_head_channels=[8])
     out = evaluate_mask_ap(model, tmp_path)
-    assert out["n_images"] == 2 and out["n_instances"] == 6
+    assert out["n_images"] == 2 and out["n_instances"] == 6 and out["size"] == [80, 64]
+    assert out["instances_ms_2threads"] > 0
     assert all(0.0 <= out[k] <= 1.0 for k in AP_KEYS)

@@ -55,6 +55,8 @@ def markdown_tables(res: dict) -> str:
             f"{res['paper']['mask_ap']['segm_ap50']} (COCO) |",
             f"| box AP [.5:.95] / AP50 | {fmt_num(ap.get('bbox_ap'), '{:.3f}')} / "
             f"{fmt_num(ap.get('bbox_ap50'), '{:.3f}')} | – (Table 1's numbers are not in the text) |",
+            f"| instance segmentation per {'×'.join(str(v) for v in ap.get('size') or ['?'])} image, score ≥ 0.5, 2 threads | "
+            f"{fmt_num(ap.get('instances_ms_2threads'), '{:.0f}')} ms (CPU) | – |",
             f"| self-supervised attempts (held / labelled / skipped) | {att['successes']} / {att['n_samples']} / "
             f"{sum(att['skipped'].values())} | – |",
             f"| grasp success ({picks['attempts']} attempts, cluttered bins) | {fmt_pct(res['grasp_success'], 1)} | – |",

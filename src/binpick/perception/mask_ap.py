@@ -111,12 +111,21 @@ def predict_instances(model: nn.Module, rgb: np.ndarray, score_threshold: float 
         raise ImageError(f"expected an (H, W, 3) uint8 RGB image, got {rgb.dtype} {rgb.shape}")
     x = torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1).float().div_(255.0)
     was_training = model.training
+    heads = getattr(model, "roi_heads", None)
+    box_threshold = getattr(heads, "score_thresh", None)
     model.eval()
     try:
+        if box_threshold is not None and score_threshold > box_threshold:
+            # the detector drops boxes scoring at or below its own threshold before NMS and the mask
+            # head; raised to just under ours it returns exactly the instances kept below (a box is
+            # only suppressed by a better one), and skips the mask head's work on the others
+            heads.score_thresh = float(np.nextafter(score_threshold, -np.inf))
         with torch.inference_mode():
             out = model([x])[0]
     finally:
         model.train(was_training)
+        if box_threshold is not None:
+            heads.score_thresh = box_threshold
     keep = (out["scores"] >= score_threshold).nonzero().flatten()
     masks = (out["masks"][keep, 0] > mask_threshold).numpy()
     boxes, scores, labels = out["boxes"][keep].numpy(), out["scores"][keep].tolist(), out["labels"][keep].tolist()
