@@ -47,8 +47,15 @@ def test_run_with_a_cell_file_reports_its_camera_models(tmp_path, monkeypatch):
         "tool: {kind: suction}\nparts: [cuboid]\n")
     out = tmp_path / "run.json"
     r = CliRunner().invoke(app, ["run", "--recipe", "binpick", "--cell", str(tmp_path / "cell.yaml"), "--parts", "2",
-                                 "--set", "loop.max_attempts=1", "--json", str(out)])
+                                 "--set", "loop.max_attempts=1", "--attempt-log", str(tmp_path / "log"),
+                                 "--json", str(out)])
     assert r.exit_code == 0, r.output
     doc = json.loads(out.read_text())
+    from binpick.pipeline.attempt_log import read_attempt_log
+
+    logged = read_attempt_log(tmp_path / "log").entries
+    assert doc["attempt_log"] == str(tmp_path / "log")
+    assert len(logged) == sum(len(e["records"]) for e in doc["episodes"]) >= 1
+    assert {e["run"] for e in logged} == {"binpick_seed0"}
     assert doc["config"]["cell"]["calibration"] == str((tmp_path / "cell.yaml").resolve())
     assert doc["config"]["cell"]["parts"] == ["cuboid"] and doc["attempts"] <= 1

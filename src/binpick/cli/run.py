@@ -31,6 +31,9 @@ def run(
     overrides: Annotated[list[str] | None, typer.Option(
         "--set", help="Override a recipe config field, e.g. --set controller.max_iterations=5; "
                       "--set cameras.models=truth reports the simulator's own camera models.")] = None,
+    attempt_log: Annotated[Path | None, typer.Option(
+        "--attempt-log", help="Append every attempt's image crops, candidate and outcome to this folder "
+                              "(attempts.jsonl and crops/; one run id per bin, seed<S>).")] = None,
 ) -> None:
     """Onboard the part if needed (cached), then pick until the recipe decides the bin is empty."""
     ensure_offscreen_gl()
@@ -41,13 +44,21 @@ def run(
 
     entry, cfg, recipe_cfg, models, _steps = _onboarded(recipe, parts, part, light, seed, contamination,
                                                         cell_overrides, overrides)
+    from binpick.pipeline.attempt_log import AttemptLog
+
+    def observers(cell):
+        scorers = tuple(scorers_for(recipe, cell, models, recipe_cfg))
+        if attempt_log is None:
+            return scorers
+        return (*scorers, AttemptLog(attempt_log, f"{recipe}_seed{cell.config.seed}"))
+
     eps = run_bins(lambda s: SimCell(dataclasses.replace(cfg, seed=s)), list(range(seed, seed + episodes)),
-                   lambda cell: entry.build(cell, models, recipe_cfg),
-                   lambda cell: scorers_for(recipe, cell, models, recipe_cfg))
+                   lambda cell: entry.build(cell, models, recipe_cfg), observers)
     s = summarise(eps)
     result = {"recipe": recipe, "config": {"cell": cfg.to_dict(), "recipe_config": dataclasses.asdict(recipe_cfg)},
               "models": str(getattr(models, "root", "")), "summary": s, **s,
-              "stop_reason": eps[-1]["stop_reason"], "stop_detail": eps[-1]["stop_detail"], "episodes": eps}
+              "stop_reason": eps[-1]["stop_reason"], "stop_detail": eps[-1]["stop_detail"], "episodes": eps,
+              "attempt_log": None if attempt_log is None else str(attempt_log)}
     write_json_atomic(json_out, result)
     results.print(
         f"[bold]{recipe}[/]: picked {s['picked']}/{s['attempts']} attempts ({percent(s['success_rate'])}), "
