@@ -48,6 +48,7 @@ def test_a_run_logs_every_record_with_its_crops(tmp_path, monkeypatch):
         assert entry_["success"] == record.success and entry_["reason"] == record.reason
         assert entry_["candidate"]["point_base_m"] == list(record.candidate["point_base_m"])
         assert "scores" not in entry_  # nothing scored from ground truth is kept
+        assert {"ring_share", "ring_rms_m", "covered", "height_m"} <= set(entry_["features"])
         rgb = cv2.imread(str(tmp_path / "log" / entry_["rgb_crop"]), cv2.IMREAD_UNCHANGED)
         depth = cv2.imread(str(tmp_path / "log" / entry_["depth_crop"]), cv2.IMREAD_UNCHANGED)
         assert rgb.shape == (64, 64, 3) and depth.shape == (64, 64) and depth.dtype == np.uint16

@@ -14,7 +14,8 @@ Layout of the folder::
     crops/<run>_<index>_depth_mm.png   the depth crop, 16-bit millimetres, 0 = hole (cameras with depth)
 
 A line holds the record (:meth:`AttemptRecord.to_dict` less ``scores``) plus
-``run`` (the run's id), ``camera``, ``uv_px`` (the candidate's point projected
+``run`` (the run's id), ``features`` (the candidate's scalar extras when the loop selected it,
+:func:`candidate_features`), ``camera``, ``uv_px`` (the candidate's point projected
 into that camera, or None), ``crop_box_px`` ``[x0, y0, x1, y1]`` in the frame
 (None when the point is outside it) and the crop files' names. Lines are
 appended whole, one ``write`` each, and flushed to disk, so a crash loses at
@@ -37,11 +38,12 @@ from binpick.cell.interface import Frame, depth_intrinsics
 from binpick.errors import DatasetError
 from binpick.geometry.camera import project_points
 from binpick.geometry.transforms import invert_T, transform_points
+from binpick.pipeline.candidate import Candidate
 from binpick.pipeline.observer import Observer
 from binpick.pipeline.record import AttemptRecord
 from binpick.pipeline.stages import Perception
 
-__all__ = ["AttemptLog", "AttemptLogContents", "LOG_FILE", "crop_around", "read_attempt_log"]
+__all__ = ["AttemptLog", "AttemptLogContents", "LOG_FILE", "candidate_features", "crop_around", "read_attempt_log"]
 
 LOG_FILE = "attempts.jsonl"
 CROPS = "crops"
@@ -75,6 +77,18 @@ def _frame_for(frames: tuple[Frame, ...], candidate: Mapping[str, object]) -> Fr
     return (named or [f for f in frames if f.depth_m is not None] or list(frames) or [None])[0]
 
 
+def candidate_features(candidate: Candidate) -> dict[str, object]:
+    """The candidate's scalar extras (numbers and flags, e.g. a suction site's ``ring_share``), as the
+    stage that proposed it measured them: what a learned scoring of candidates can use."""
+    out: dict[str, object] = {}
+    for key, value in candidate.extras.items():
+        if isinstance(value, (bool, np.bool_)):
+            out[key] = bool(value)
+        elif isinstance(value, (int, float, np.integer, np.floating)) and np.isfinite(value):
+            out[key] = value.item() if isinstance(value, np.generic) else value
+    return out
+
+
 class AttemptLog(Observer):
     """Appends every attempt record of a run to ``folder`` (see the module docstring).
 
@@ -92,14 +106,21 @@ class AttemptLog(Observer):
         self.folder, self.run_id, self.crop_px = Path(folder), run_id, int(crop_px)
         (self.folder / CROPS).mkdir(parents=True, exist_ok=True)
         self._frames: tuple[Frame, ...] = ()
+        self._features: dict[str, object] = {}
         self.lines = 0
 
     def on_perceived(self, perception: Perception) -> None:
         self._frames = tuple(perception.frames)
 
+    def on_select(self, candidate: Candidate) -> None:
+        self._features = candidate_features(candidate)
+        return None
+
     def on_record(self, record: AttemptRecord) -> None:
         entry = {k: v for k, v in record.to_dict().items() if k != "scores"}
-        entry.update(run=self.run_id, camera=None, uv_px=None, crop_box_px=None, rgb_crop=None, depth_crop=None)
+        entry.update(run=self.run_id, features=self._features, camera=None, uv_px=None, crop_box_px=None,
+                     rgb_crop=None, depth_crop=None)
+        self._features = {}
         frame = _frame_for(self._frames, record.candidate)
         point = record.candidate.get("point_base_m")
         if frame is not None and point is not None:
