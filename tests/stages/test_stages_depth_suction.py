@@ -8,6 +8,7 @@ import pytest
 
 from binpick.cell.description import BinRegion
 from binpick.cell.interface import Frame
+from binpick.errors import ConfigError
 from binpick.geometry.camera import CameraIntrinsics
 from binpick.perception.depth_segments import DepthSegmentConfig
 from binpick.perception.suction_seal import SealConfig
@@ -94,3 +95,22 @@ def test_a_pick_whose_tool_would_hit_a_tall_neighbour_is_rejected_and_an_open_on
     own = stage.refine(cand(busy, np.r_[labels[:-len(post)], np.ones(len(post), int)]), ctx)
     assert isinstance(own, Candidate)  # the part being picked goes up with the cup: never in the way
     assert stage.refine(Candidate.suction(site, None, "x"), ctx).extras == {}  # no scene: nothing to check
+
+
+def test_a_learnt_outcome_scorer_puts_the_sites_it_expects_to_fail_last():
+    from binpick.training.outcome_scorer import FEATURES, OutcomeScorer
+
+    frame = _frame([(-0.1, 0.0, 0.08, 0.03), (0.1, 0.0, 0.08, 0.06)])
+    # a scorer that has learnt that the high part fails: its chance falls with the part's height
+    weights = tuple(-8.0 if f == "height_m" else 0.0 for f in FEATURES)
+    scorer = OutcomeScorer(FEATURES, (0.0,) * 5 + (0.045,), (1.0,) * 5 + (0.015,), weights, 0.0, 40, 5, 1.0)
+    ctx = StageContext(None, AvoidList(AvoidConfig()))
+    cands = _stage(outcome_scorer=scorer).perceive([frame], ctx)
+    assert cands[0].point_base_m[2] == pytest.approx(0.03, abs=0.004)  # the low part now comes first
+    assert cands[-1].point_base_m[2] == pytest.approx(0.06, abs=0.004)
+    assert all(0.0 <= c.extras["p_success"] <= 1.0 for c in cands)
+    assert cands[-1].extras["p_success"] < 0.5 < cands[0].extras["p_success"]
+    plain = _stage(outcome_scorer=scorer, demote_below=0.0).perceive([frame], ctx)
+    assert plain[0].point_base_m[2] == pytest.approx(0.06, abs=0.004)  # nothing under 0: the seal's order
+    with pytest.raises(ConfigError, match="demote_below"):
+        _stage(demote_below=1.5)

@@ -278,6 +278,40 @@ def compare(
     results.print(f"{result['seconds']:.0f} s → {json_out}, {md}, {page}")
 
 
+@bench_app.command("learning")
+@friendly_errors(bench="--set")
+def learning(
+    json_out: Annotated[Path, typer.Option("--json", help="Where to write the results (markdown beside; the "
+                                                          "attempt logs and scorers in a folder beside).")],
+    bins: Annotated[int, typer.Option("--bins", help="Consecutive bins per arm.")] = 12,
+    recipe_set: Annotated[list[str] | None, typer.Option(
+        "--recipe-set", help="Override a setting of recipe binpick, e.g. --recipe-set seal.min_score=0.85.")] = None,
+    overrides: Annotated[list[str] | None, typer.Option(
+        "--set", help="Override a bench config field, e.g. --set n_parts=10 or --set min_failures=5.")] = None,
+) -> None:
+    """Recipe binpick over consecutive bins, with and without learning from its own failures: before each
+    bin, a scorer fitted on the attempts logged so far puts the sites it expects to fail last."""
+    ensure_offscreen_gl()
+    import dataclasses
+    import time
+
+    from binpick.atomic_io import write_bytes_atomic, write_json_atomic
+    from binpick.bench.outcome_learning_bench import LearningBenchConfig, markdown_table, run_learning_bench
+    from binpick.config_override import apply_overrides
+
+    cfg = apply_overrides(dataclasses.replace(LearningBenchConfig(bins=bins), recipe_overrides=tuple(recipe_set or ())),
+                          overrides or [])
+    t0 = time.perf_counter()
+    work = json_out.with_name(json_out.stem + "_logs")
+    result = run_learning_bench(cfg, work, lambda m: console.print(f"[cyan]{m}"))
+    result["seconds"] = time.perf_counter() - t0
+    write_json_atomic(json_out, result)
+    md = json_out.with_suffix(".md")
+    write_bytes_atomic(md, markdown_table(result).encode())
+    results.print(markdown_table(result))
+    results.print(f"{result['seconds']:.0f} s → {json_out}, {md}, logs in {work}")
+
+
 @bench_app.command("soak")
 @friendly_errors
 def soak(

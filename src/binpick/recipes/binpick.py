@@ -49,6 +49,7 @@ from binpick.stages.gripper_clearance import GripperClearance
 from binpick.stages.looks import CameraLook, LookThenPerceive
 from binpick.stages.suction import SuctionPick
 from binpick.training.config import default_train_config
+from binpick.training.outcome_scorer import load_outcome_scorer
 
 __all__ = ["BinpickConfig", "BinpickModels", "onboard", "depth_suction_stage", "build_pipeline"]
 
@@ -98,6 +99,10 @@ class BinpickConfig:
     threads: int = 1  # the U-Net's inference threads
     # the cup, the rod and the camera bar swept along the planned approach and retreat against the depth
     gripper_check: bool = True
+    # learning from failures: a scorer fitted on the cell's own logged attempts (binpick bench learning fits
+    # one between bins); a site it gives under demote_below chance of success is tried after the others
+    outcome_scorer: str | None = None
+    demote_below: float = 0.5
 
     def __post_init__(self) -> None:
         if self.mode not in ("zero", "learned"):
@@ -144,8 +149,10 @@ def depth_suction_stage(cell: Cell | None, models: BinpickModels | None, cfg: Bi
     empty = None
     if models is not None and models.empty_reference is not None:
         empty = {cam: ref.depth_m for cam, ref in load_empty_reference(models.empty_reference).items()}
+    scorer = None if cfg.outcome_scorer is None else load_outcome_scorer(Path(cfg.outcome_scorer))
     return DepthSuction(cfg.segments, seal, None if cell is None else cell.describe().bin, empty,
-                        stride_px=cfg.depth_stride_px, max_tilt_deg=cfg.max_tilt_deg, colour_edges=cfg.colour_edges)
+                        stride_px=cfg.depth_stride_px, max_tilt_deg=cfg.max_tilt_deg, colour_edges=cfg.colour_edges,
+                        outcome_scorer=scorer, demote_below=cfg.demote_below)
 
 
 def build_pipeline(cell: Cell, models: BinpickModels, cfg: BinpickConfig) -> Pipeline:

@@ -24,11 +24,12 @@ from binpick.geometry.transforms import transform_points
 from binpick.perception.depth_segments import (DepthSegmentConfig, Plane, completed_reference, covered_by,
                                                fit_support_plane, segment_depth)
 from binpick.perception.empty_bin import bin_mask
-from binpick.perception.suction_seal import SealConfig, suction_sites
+from binpick.perception.suction_seal import SealConfig, SuctionSite, suction_sites
 from binpick.pipeline.candidate import Candidate
 from binpick.pipeline.stages import StageContext
+from binpick.training.outcome_scorer import OutcomeScorer
 
-__all__ = ["DepthSuction", "SegmentedScene", "HEIGHT_BAND_M", "SCENE_KEY", "SCENE_LABELS_KEY"]
+__all__ = ["DepthSuction", "SegmentedScene", "HEIGHT_BAND_M", "SCENE_KEY", "SCENE_LABELS_KEY", "site_measures"]
 
 HEIGHT_BAND_M = 0.01  # heights within a band are ties, broken by the seal score
 SCENE_KEY = "scene_base_m"  # the candidates' extra holding every point of the worked window, base frame ...
@@ -87,6 +88,9 @@ class DepthSuction:
             (a steep face seals badly and its part slides off in the lift); 90: any.
         colour_edges: also cut surfaces at the colour image's edges (Canny), where the colour image is
             registered to the depth (same size): parts side by side at one height show no depth step.
+        outcome_scorer: learnt from the cell's own attempts (:mod:`binpick.training.outcome_scorer`); a site
+            whose chance of success it puts under ``demote_below`` goes after every other site of its
+            covered/uncovered group. None: the order is the seal's alone.
     """
 
     segments: DepthSegmentConfig = DepthSegmentConfig()
@@ -97,11 +101,15 @@ class DepthSuction:
     stride_px: int = 1
     max_tilt_deg: float = 90.0
     colour_edges: bool = False
+    outcome_scorer: OutcomeScorer | None = None
+    demote_below: float = 0.5
     _supports: dict = field(default_factory=dict, repr=False)  # per camera and pose: the empty bin's plane
 
     def __post_init__(self) -> None:
         if not 0 < self.max_tilt_deg <= 90:
             raise ConfigError(f"depth_suction: max_tilt_deg must be in (0, 90], got {self.max_tilt_deg}")
+        if not 0 <= self.demote_below <= 1:
+            raise ConfigError(f"depth_suction: demote_below is a chance of success in [0, 1], got {self.demote_below}")
         if int(self.stride_px) != self.stride_px or self.stride_px < 1:
             raise ConfigError(f"depth_suction: stride_px must be a whole number >= 1 (1: every pixel), got "
                               f"{self.stride_px}")
@@ -169,8 +177,12 @@ class DepthSuction:
             # edge is higher, but seals worse than the one in the middle, so within a part the seal decides.
             height = max(float(p[2]) for p, _n, _s in kept) if self.bin is not None else seg.height_m
             for p, n, site in kept:
-                scored.append((bool(covered[seg.label]), -round(height / HEIGHT_BAND_M), -site.score, p, n, site, seg))
-        scored.sort(key=lambda s: s[:3])
+                cov = bool(covered[seg.label])
+                chance = None if self.outcome_scorer is None else self.outcome_scorer.probability(
+                    site_measures(site, n, cov, seg.height_m))
+                demoted = chance is not None and chance < self.demote_below
+                scored.append((cov, demoted, -round(height / HEIGHT_BAND_M), -site.score, p, n, site, seg, chance))
+        scored.sort(key=lambda s: s[:4])
         ctx.metric(self.name, segments=len(segments), sites=len(scored))
         scene = sc.points_base_m(frame.T_base_camera) if scored else None  # one array, shared by the candidates
         scene_labels = sc.point_labels() if scored else None
@@ -180,8 +192,17 @@ class DepthSuction:
                                           "normal_camera": site.normal_camera, "covered": cov,
                                           "height_m": seg.height_m, "segment": seg.label,
                                           "ring_share": site.ring_share, "ring_rms_m": site.rms_m,
+                                          **({} if chance is None else {"p_success": chance}),
                                           SCENE_KEY: scene, SCENE_LABELS_KEY: scene_labels})
-                for cov, _h, _s, p, n, site, seg in scored]
+                for cov, _d, _h, _s, p, n, site, seg, chance in scored]
+
+
+def site_measures(site: SuctionSite, normal_base: np.ndarray, covered: bool, height_m: float) -> dict[str, float]:
+    """A suction site's measures under :data:`binpick.training.outcome_scorer.FEATURES`' names (the same
+    values its candidate carries, so logged attempts and live sites are scored alike)."""
+    tilt = float(np.degrees(np.arccos(np.clip(float(normal_base[2]), -1.0, 1.0))))
+    return {"score": float(site.score), "tilt_deg": tilt, "ring_share": float(site.ring_share),
+            "ring_rms_m": float(site.rms_m), "covered": float(covered), "height_m": float(height_m)}
 
 
 def _window(region: np.ndarray | None, depth_m: np.ndarray, seal: SealConfig, intr) -> tuple[int, int, int, int]:
