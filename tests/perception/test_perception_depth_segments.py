@@ -132,3 +132,22 @@ def test_a_thin_plate_over_holes_in_the_empty_reference_is_one_whole_segment():
     assert sum(s.area_m2 for s in holed) < 0.9 * segs[0].area_m2  # the holes cut it before
     assert suction_sites(xyz, labels, segs[0].label, intr, SealConfig(min_score=0.7))
     assert completed_reference(empty, intr, None) is not None
+
+
+def test_a_centre_scale_ranks_the_sites_near_the_part_s_centre_first():
+    # a long bar with noisy depth: every site on its top seals about as well, so the seal alone picks one
+    # anywhere along it; weighed by the distance from the centroid, the first site is near the middle
+    depth, intr = _scene(3, ((0.02, 0.0, 0.16, 0.04, 0.03),))
+    depth = depth + np.random.default_rng(1).normal(0.0, 0.0004, depth.shape)
+    labels, segs, _, xyz = segment_depth(depth, intr)
+    bar = max(segs, key=lambda s: s.height_m)
+    seal = SealConfig(sites_per_segment=3, max_ring_rms_m=0.003)
+    plain = suction_sites(xyz, labels, bar.label, intr, seal)
+    centred = suction_sites(xyz, labels, bar.label, intr, SealConfig(**{**seal.__dict__, "centre_scale_m": 0.02}))
+    assert [s.rank for s in plain] == [s.score for s in plain]  # no centre scale: the score ranks
+    assert abs(centred[0].point_camera_m[0] - 0.02) < 0.01 and centred[0].centre_m < 0.01
+    assert max(s.centre_m for s in plain) > 0.03  # the plain ranking keeps sites far along the bar
+    ranks = [s.rank for s in centred]
+    assert ranks == sorted(ranks, reverse=True) and all(s.rank <= s.score for s in centred)
+    with pytest.raises(Exception, match="centre_scale_m"):
+        SealConfig(centre_scale_m=0.0)

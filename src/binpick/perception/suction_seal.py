@@ -11,6 +11,7 @@ Frames and units: camera frame (OpenCV), metres; pixels of the depth image.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -36,6 +37,10 @@ class SealConfig:
         stride_frac: sample pixels this share of the ring's radius apart.
         sites_per_segment: the best sites kept per segment, at least two cup radii apart.
         min_score: a site scoring this or less is no site.
+        centre_scale_m: where set, the sites of a segment are ranked by their score times
+            ``exp(-(d / centre_scale_m)²)``, ``d`` the site's distance from the segment's centroid (its
+            measured points' mean): a cup far from a part's centre of mass holds it with a lever arm that
+            breaks the seal in the lift. None: by the score alone. The score, and ``min_score``, stay the seal's.
     """
 
     cup_radius_m: float = 0.015
@@ -47,8 +52,11 @@ class SealConfig:
     stride_frac: float = 0.5
     sites_per_segment: int = 2
     min_score: float = 0.05
+    centre_scale_m: float | None = None
 
     def __post_init__(self) -> None:
+        if self.centre_scale_m is not None and not self.centre_scale_m > 0:
+            raise ConfigError(f"suction seal: centre_scale_m must be positive metres or None, got {self.centre_scale_m}")
         if not (self.cup_radius_m > 0 and self.ring_points >= 8 and 0 < self.min_ring_share <= 1
                 and self.max_ring_rms_m > 0 and self.clearance_m >= self.cup_radius_m
                 and self.clearance_height_m > 0 and self.stride_frac > 0 and self.sites_per_segment >= 1
@@ -60,7 +68,9 @@ class SealConfig:
 @dataclass(frozen=True)
 class SuctionSite:
     """A place to seal: ``uv_px`` on the depth image, ``point_camera_m`` and the lip plane's
-    ``normal_camera`` (towards the camera), ``score`` in 0..1, the ring's ``ring_share`` and ``rms_m``."""
+    ``normal_camera`` (towards the camera), ``score`` in 0..1, the ring's ``ring_share`` and ``rms_m``,
+    ``centre_m`` its distance from its segment's centroid, and ``rank``, what orders the sites of a segment
+    (the score, or with ``SealConfig.centre_scale_m`` the score weighed by ``centre_m``)."""
 
     uv_px: tuple[float, float]
     point_camera_m: np.ndarray
@@ -68,6 +78,8 @@ class SuctionSite:
     score: float
     ring_share: float
     rms_m: float
+    centre_m: float = 0.0
+    rank: float = 0.0
 
 
 def _samples(mask: np.ndarray, stride_px: int, origin_px: tuple[int, int] = (0, 0)) -> np.ndarray:
@@ -109,8 +121,7 @@ def suction_sites(xyz: np.ndarray, labels: np.ndarray, label: int, intr: CameraI
         h, w = labels.shape
         r0, r1, c0, c1 = max(r0 - pad, 0), min(r1 + pad, h), max(c0 - pad, 0), min(c1 + pad, w)
         sites = _sites(xyz[r0:r1, c0:c1], labels[r0:r1, c0:c1], label, intr, cfg, (c0, r0))
-        return [SuctionSite((s.uv_px[0] + c0, s.uv_px[1] + r0), s.point_camera_m, s.normal_camera, s.score,
-                            s.ring_share, s.rms_m) for s in sites]
+        return [dataclasses.replace(s, uv_px=(s.uv_px[0] + c0, s.uv_px[1] + r0)) for s in sites]
     return _sites(xyz, labels, label, intr, cfg, (0, 0))
 
 
@@ -152,8 +163,13 @@ def _sites(xyz: np.ndarray, labels: np.ndarray, label: int, intr: CameraIntrinsi
     normal = np.where((normal[:, 2] > 0)[:, None], -normal, normal)  # towards the camera
     rms = sv[:, 2] / np.sqrt(np.maximum(on.sum(axis=1), 1))
     score = share * np.exp(-((rms / cfg.max_ring_rms_m) ** 2))
+    seg_points = xyz[mask].astype(np.float64)
+    centroid = seg_points[np.isfinite(seg_points).all(axis=1)].mean(axis=0)
+    centre = np.linalg.norm(P - centroid, axis=1)
+    rank = score if cfg.centre_scale_m is None else score * np.exp(-((centre / cfg.centre_scale_m) ** 2))
+    rank = np.where(score > cfg.min_score, rank, -1.0)  # the seal alone decides what is a site
     sites: list[SuctionSite] = []
-    for i in np.argsort(-score):  # best first; the clearance test only where it can change the answer
+    for i in np.argsort(-rank, kind="stable"):  # best first; the clearance test only where it can change the answer
         if score[i] <= cfg.min_score or len(sites) >= cfg.sites_per_segment:
             break
         if any(np.linalg.norm(P[i] - s.point_camera_m) < 2 * cfg.cup_radius_m for s in sites):
@@ -161,7 +177,7 @@ def _sites(xyz: np.ndarray, labels: np.ndarray, label: int, intr: CameraIntrinsi
         if not _clear(xyz, uv[i], P[i], normal[i], intr, cfg):
             continue
         sites.append(SuctionSite((float(uv[i, 0]), float(uv[i, 1])), P[i].copy(), normal[i].copy(), float(score[i]),
-                                 float(share[i]), float(rms[i])))
+                                 float(share[i]), float(rms[i]), float(centre[i]), float(rank[i])))
     return sites
 
 

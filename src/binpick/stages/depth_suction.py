@@ -181,7 +181,7 @@ class DepthSuction:
                 chance = None if self.outcome_scorer is None else self.outcome_scorer.probability(
                     site_measures(site, n, cov, seg.height_m))
                 demoted = chance is not None and chance < self.demote_below
-                scored.append((cov, demoted, -round(height / HEIGHT_BAND_M), -site.score, p, n, site, seg, chance))
+                scored.append((cov, demoted, -round(height / HEIGHT_BAND_M), -site.rank, p, n, site, seg, chance))
         scored.sort(key=lambda s: s[:4])
         ctx.metric(self.name, segments=len(segments), sites=len(scored))
         scene = sc.points_base_m(frame.T_base_camera) if scored else None  # one array, shared by the candidates
