@@ -73,8 +73,12 @@ def _pixel_of(frame: Frame, point_base_m: np.ndarray, depth: bool = False) -> np
 
 
 def _frame_for(frames: tuple[Frame, ...], candidate: Mapping[str, object]) -> Frame | None:
-    named = [f for f in frames if f.camera == candidate.get("camera")]
-    return (named or [f for f in frames if f.depth_m is not None] or list(frames) or [None])[0]
+    """The frame of the candidate's camera; else the first with depth, else the first; None without frames."""
+    for choice in ([f for f in frames if f.camera == candidate.get("camera")],
+                   [f for f in frames if f.depth_m is not None], list(frames)):
+        if choice:
+            return choice[0]
+    return None
 
 
 def candidate_features(candidate: Candidate) -> dict[str, object]:
