@@ -166,10 +166,13 @@ def _sites(xyz: np.ndarray, labels: np.ndarray, label: int, intr: CameraIntrinsi
     seg_points = xyz[mask].astype(np.float64)
     centroid = seg_points[np.isfinite(seg_points).all(axis=1)].mean(axis=0)
     centre = np.linalg.norm(P - centroid, axis=1)
-    rank = score if cfg.centre_scale_m is None else score * np.exp(-((centre / cfg.centre_scale_m) ** 2))
-    rank = np.where(score > cfg.min_score, rank, -1.0)  # the seal alone decides what is a site
+    if cfg.centre_scale_m is None:
+        rank, order = score, np.argsort(-score)
+    else:
+        rank = score * np.exp(-((centre / cfg.centre_scale_m) ** 2))
+        order = np.argsort(-np.where(score > cfg.min_score, rank, -1.0))  # the seal alone decides what is a site
     sites: list[SuctionSite] = []
-    for i in np.argsort(-rank, kind="stable"):  # best first; the clearance test only where it can change the answer
+    for i in order:  # best first; the clearance test only where it can change the answer
         if score[i] <= cfg.min_score or len(sites) >= cfg.sites_per_segment:
             break
         if any(np.linalg.norm(P[i] - s.point_camera_m) < 2 * cfg.cup_radius_m for s in sites):
