@@ -27,12 +27,10 @@ the window's top-left pixel and its size in the input image's pixels.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import cv2
 import numpy as np
@@ -40,6 +38,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 from binpick.atomic_io import write_json_atomic
 from binpick.errors import ConfigError, DatasetError, ImageError
+from binpick.json_artefact import read_json_artefact
 
 __all__ = [
     "HogConfig", "HogDetector", "Detections", "DetectionMetrics", "hog_descriptor", "pyramid_levels", "window_grid",
@@ -376,14 +375,8 @@ def load_detector(path: Path) -> HogDetector:
         ConfigError: the stored config is invalid.
     """
     path = Path(path)
-    try:
-        info: dict[str, Any] = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise DatasetError(f"{path} does not exist: train and save a detector first") from None
-    except (OSError, ValueError):
-        raise DatasetError(f"{path} is unreadable: save the detector again") from None
-    if not isinstance(info, dict) or info.get("format") != FORMAT:
-        raise DatasetError(f"{path} is not a binpick HOG detector ({FORMAT}): save the detector again")
+    info = read_json_artefact(path, FORMAT, "binpick HOG detector", "train and save a detector first",
+                              "save the detector again")
     fields = {f.name for f in dataclasses.fields(HogConfig)}
     unknown = set(info.get("config", {})) - fields
     if unknown:

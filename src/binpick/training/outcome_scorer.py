@@ -19,7 +19,6 @@ state.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -29,6 +28,7 @@ import numpy as np
 
 from binpick.atomic_io import write_json_atomic
 from binpick.errors import DatasetError
+from binpick.json_artefact import read_json_artefact
 
 __all__ = ["FEATURES", "FORMAT", "OutcomeScorer", "attempt_sample", "fit_outcome_scorer", "load_outcome_scorer",
            "save_outcome_scorer"]
@@ -143,14 +143,8 @@ def load_outcome_scorer(path: Path) -> OutcomeScorer:
         DatasetError: missing, unreadable, not a binpick outcome scorer, or inconsistent.
     """
     path = Path(path)
-    try:
-        info = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise DatasetError(f"{path} does not exist: fit an outcome scorer on an attempt log first") from None
-    except (OSError, ValueError):
-        raise DatasetError(f"{path} is unreadable: fit the outcome scorer again") from None
-    if not isinstance(info, dict) or info.get("format") != FORMAT:
-        raise DatasetError(f"{path} is not a binpick outcome scorer ({FORMAT}): fit it again")
+    info = read_json_artefact(path, FORMAT, "binpick outcome scorer", "fit an outcome scorer on an attempt log first",
+                              "fit the outcome scorer again")
     try:
         n = len(info["features"])
         scorer = OutcomeScorer(tuple(str(f) for f in info["features"]), *(tuple(float(v) for v in info[k])
