@@ -117,7 +117,8 @@ def check_view(cell: Cell, stager: Stager, labels: LabelSource, camera: str, par
 
 def hog_box(detector: object, rgb: np.ndarray, truth_box: np.ndarray) -> np.ndarray | None:
     """The square box of ``detector``'s detection in ``rgb`` that best overlaps ``truth_box`` (IoU ≥ 0.5), or None."""
-    from binpick.perception.hog_detector import box_iou, detect
+    from binpick.perception.boxes import box_iou
+    from binpick.perception.hog_detector import detect
 
     det = detect(detector, rgb)
     if not len(det.boxes):

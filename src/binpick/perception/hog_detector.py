@@ -21,14 +21,15 @@ row (top to bottom, left to right), within a block cells row by row, then bins.
 
 Images are ``(H, W)`` or ``(H, W, 3)`` RGB uint8. Boxes are ``(x, y, w, h)``
 float pixels in ``cv2.Rect`` meaning (:mod:`binpick.perception.pose_labels`):
-the window's top-left pixel and its size in the input image's pixels.
+the window's top-left pixel and its size in the input image's pixels; their
+IoU, NMS and scoring are :mod:`binpick.perception.boxes`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -39,11 +40,11 @@ from numpy.lib.stride_tricks import sliding_window_view
 from binpick.atomic_io import write_json_atomic
 from binpick.errors import ConfigError, DatasetError, ImageError
 from binpick.json_artefact import read_json_artefact
+from binpick.perception.boxes import Detections, non_max_suppression
 
 __all__ = [
-    "HogConfig", "HogDetector", "Detections", "DetectionMetrics", "hog_descriptor", "pyramid_levels", "window_grid",
-    "window_descriptor", "window_scores", "box_iou", "non_max_suppression", "detect", "save_detector",
-    "load_detector", "evaluate_detections",
+    "HogConfig", "HogDetector", "hog_descriptor", "pyramid_levels", "window_grid", "window_descriptor",
+    "window_scores", "detect", "save_detector", "load_detector",
 ]
 
 FORMAT = "binpick-hog-detector/1"
@@ -150,26 +151,6 @@ class HogDetector:
     config: HogConfig
     weights: np.ndarray
     bias: float
-
-
-@dataclass(frozen=True, eq=False)
-class Detections:
-    """``boxes`` ``(N, 4)`` float64 ``(x, y, w, h)`` px and ``scores`` ``(N,)``, best first."""
-
-    boxes: np.ndarray
-    scores: np.ndarray
-
-
-@dataclass(frozen=True)
-class DetectionMetrics:
-    """Greedy matching at an IoU threshold: counts, ``precision = tp/(tp+fp)``, ``recall = tp/(tp+fn)``
-    (1.0 where the denominator is 0)."""
-
-    true_positives: int
-    false_positives: int
-    false_negatives: int
-    precision: float
-    recall: float
 
 
 # --- HOG -------------------------------------------------------------------------------------------
@@ -304,32 +285,7 @@ def window_scores(blocks: np.ndarray, weights: np.ndarray, bias: float, cfg: Hog
     return out
 
 
-# --- boxes ----------------------------------------------------------------------------------------
-
-def box_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``(N, M)`` intersection over union of ``(N, 4)`` and ``(M, 4)`` ``(x, y, w, h)`` boxes."""
-    a, b = np.asarray(a, np.float64).reshape(-1, 4), np.asarray(b, np.float64).reshape(-1, 4)
-    lo = np.maximum(a[:, None, :2], b[None, :, :2])
-    hi = np.minimum(a[:, None, :2] + a[:, None, 2:], b[None, :, :2] + b[None, :, 2:])
-    inter = np.prod(np.clip(hi - lo, 0.0, None), axis=2)
-    union = (a[:, 2] * a[:, 3])[:, None] + (b[:, 2] * b[:, 3])[None, :] - inter
-    return np.where(union > 0, inter / np.where(union > 0, union, 1.0), 0.0)
-
-
-def non_max_suppression(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float) -> np.ndarray:
-    """Greedy NMS: indices of the kept boxes, best score first; a box whose IoU with a kept, better
-    box exceeds ``iou_threshold`` is dropped (ties in score: the lower index wins)."""
-    boxes = np.asarray(boxes, np.float64).reshape(-1, 4)
-    order = np.argsort(-np.asarray(scores, np.float64), kind="stable")
-    keep: list[int] = []
-    while order.size:
-        keep.append(int(order[0]))
-        rest = order[1:]
-        order = rest[box_iou(boxes[order[0]], boxes[rest])[0] <= iou_threshold]
-    return np.array(keep, dtype=np.int64)
-
-
-# --- detection, storage, evaluation -----------------------------------------------------------------
+# --- detection, storage --------------------------------------------------------------------------
 
 def detect(detector: HogDetector, image: np.ndarray) -> Detections:
     """Sliding-window detection over the image pyramid, then NMS.
@@ -387,31 +343,3 @@ def load_detector(path: Path) -> HogDetector:
         raise DatasetError(f"{path} has {weights.size} weights and bias {info.get('bias')!r}; its config needs "
                            f"{config.descriptor_size} and a number: save the detector again")
     return HogDetector(config, weights, float(info["bias"]))
-
-
-def evaluate_detections(predictions: Sequence[Detections], ground_truth: Sequence[np.ndarray],
-                        iou_threshold: float = 0.5) -> DetectionMetrics:
-    """Precision and recall over images: predictions matched greedily, best score first, each to the
-    unmatched ground-truth box of highest IoU, a match needing IoU ≥ ``iou_threshold``.
-
-    Args:
-        predictions: one :class:`Detections` per image.
-        ground_truth: one ``(M, 4)`` array of true boxes per image.
-        iou_threshold: 0.5 (PASCAL VOC).
-    """
-    if len(predictions) != len(ground_truth):
-        raise ValueError(f"{len(predictions)} predictions for {len(ground_truth)} ground-truth images")
-    tp = fp = fn = 0
-    for det, gt in zip(predictions, ground_truth):
-        gt = np.asarray(gt, np.float64).reshape(-1, 4)
-        iou = box_iou(det.boxes, gt)
-        free = np.ones(len(gt), bool)
-        for i in np.argsort(-det.scores, kind="stable"):
-            cand = np.where(free, iou[i], -1.0) if len(gt) else np.zeros(0)
-            if len(cand) and cand.max() >= iou_threshold:
-                free[int(np.argmax(cand))] = False
-                tp += 1
-            else:
-                fp += 1
-        fn += int(free.sum())
-    return DetectionMetrics(tp, fp, fn, tp / (tp + fp) if tp + fp else 1.0, tp / (tp + fn) if tp + fn else 1.0)

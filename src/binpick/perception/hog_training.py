@@ -12,10 +12,10 @@ import numpy as np
 from scipy.optimize import minimize
 
 from binpick.errors import DatasetError
+from binpick.perception.boxes import box_iou
 from binpick.perception.hog_detector import (
     HogConfig,
     HogDetector,
-    box_iou,
     hog_descriptor,
     pyramid_levels,
     window_descriptor,

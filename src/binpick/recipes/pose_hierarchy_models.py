@@ -179,11 +179,8 @@ def _detector(models: PoseHierarchyModels, work: Workcell, cfg: PoseHierarchyOnb
         capture_detector_samples,
         load_detector_samples,
     )
-    from binpick.perception.hog_detector import (
-        detect,
-        evaluate_detections,
-        save_detector,
-    )
+    from binpick.perception.boxes import evaluate_detections
+    from binpick.perception.hog_detector import detect, save_detector
     from binpick.perception.hog_training import train_detector
 
     if models.detector_metrics.is_file():
